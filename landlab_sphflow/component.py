@@ -1,0 +1,349 @@
+"""SPHRunout: the Landlab component (Landlab glue only)."""
+import numbers
+
+import numpy as np
+from landlab import Component, RasterModelGrid
+from landlab.grid.nodestatus import NodeStatus
+
+from .rheology import RHEOLOGIES, Frictional
+from .seeding import seed_lattice
+from .simulation import Simulation
+from .terrain import ACTIVE, OPEN, WALL, Terrain
+
+NODATA = -9999.0
+
+_OUTPUTS = {
+    "runout__flow_depth": ("m", "Vertical thickness of the flowing mass now"),
+    "runout__flow_speed": ("m/s", "Depth-averaged speed of the flowing mass now"),
+    "runout__peak_flow_depth": ("m", "Largest flow depth reached during the event"),
+    "runout__peak_velocity": ("m/s", "Largest depth-averaged speed while the node was reached"),
+    "runout__peak_momentum_flux": (
+        "m**3/s**2",
+        "Largest flow depth times speed squared while the node was reached",
+    ),
+    "runout__arrival_time": (
+        "s",
+        "Time the flow depth first exceeded the depth threshold (NaN where never reached)",
+    ),
+    "runout__deposit_thickness": (
+        "m",
+        "Vertical thickness of the mass at rest (of all the mass once the event has ended)",
+    ),
+}
+
+
+class SPHRunout(Component):
+    """Runout of a flow-like landslide by depth-integrated, coupled SPH.
+
+    The model of Pastor et al. (2009): particles are columns of material moving with the
+    depth-averaged velocity over the terrain ``topographic__elevation`` (thickness vertical,
+    coordinates horizontal), with depth by SPH summation, the pressure term, gravity along
+    the basal surface with its curvature (centripetal) term, a basal rheology and, for
+    frictional material, a basal excess pore pressure that dissipates. Closed nodes are
+    frictionless walls on the faces of their cells; particles that reach an open boundary
+    node or leave the grid are removed and booked as outflow.
+
+    Parameters
+    ----------
+    grid : RasterModelGrid
+        The grid; needs ``topographic__elevation`` at nodes.
+    source_mask : array of bool or str, optional
+        Nodes of the released mass, as a boolean node array or the name of a node field.
+        Without a source the component holds no particles and running it only advances
+        its clock (the output fields stay zero, arrival times NaN).
+    source_thickness : float, array or str, optional
+        Vertical thickness (m) of the released mass at the source nodes: a scalar, a node
+        array or the name of a node field. Required with a source.
+    rheology : Frictional, Bingham or Voellmy, optional
+        Basal and internal stress law; default ``Frictional(tan_phi=0.4)``.
+    density : float, optional
+        Density of the mixture (kg/m**3).
+    fluid_density : float, optional
+        Density of the pore fluid (kg/m**3).
+    particle_spacing : float, optional
+        Spacing of the seeding lattice (m); default half the node spacing. The smoothing
+        length starts at 1.3 times this and grows where the flow thins.
+    max_duration : float, optional
+        A whole-event run stops at this simulated time (s) if the mass is still moving.
+    depth_threshold : float, optional
+        Flow depth (m) above which a node counts as reached (arrival, peaks).
+    progress : bool, optional
+        Show a progress bar (simulated time) during whole-event runs.
+
+    Examples
+    --------
+    A mass released on a 20 degree plane runs out onto a flat floor and stops there:
+
+    >>> import numpy as np
+    >>> from landlab import RasterModelGrid
+    >>> from landlab_sphflow import SPHRunout, Frictional
+    >>> grid = RasterModelGrid((12, 40), xy_spacing=2.0)
+    >>> x = grid.x_of_node
+    >>> z = grid.add_field("topographic__elevation", np.maximum(50.0 - x, 0.0) * np.tan(np.radians(20.0)), at="node")
+    >>> source = (x > 4.0) & (x < 14.0) & (grid.y_of_node > 6.0) & (grid.y_of_node < 16.0)
+    >>> sph = SPHRunout(grid, source_mask=source, source_thickness=2.0,
+    ...                 rheology=Frictional(tan_phi=0.3), particle_spacing=1.0)
+    >>> sph.run_one_step()
+    >>> sph.at_rest
+    True
+    >>> bool(sph.volume_balance.relative_error < 1e-10)
+    True
+    >>> reached = ~np.isnan(grid.at_node["runout__arrival_time"])
+    >>> bool(x[reached].max() > 50.0)
+    True
+    """
+
+    _name = "SPHRunout"
+
+    _unit_agnostic = False
+
+    _cite_as = """@article{pastor2009depth,
+  author = {Pastor, M. and Haddad, B. and Sorbino, G. and Cuomo, S. and Drempetic, V.},
+  title = {A depth-integrated, coupled SPH model for flow-like landslides and related phenomena},
+  journal = {International Journal for Numerical and Analytical Methods in Geomechanics},
+  volume = {33},
+  number = {2},
+  pages = {143--172},
+  year = {2009},
+  doi = {10.1002/nag.705}
+}"""
+
+    _info = {
+        "topographic__elevation": {
+            "dtype": float,
+            "intent": "in",
+            "optional": False,
+            "units": "m",
+            "mapping": "node",
+            "doc": "Land surface topographic elevation",
+        },
+        **{
+            name: {
+                "dtype": float,
+                "intent": "out",
+                "optional": False,
+                "units": units,
+                "mapping": "node",
+                "doc": doc,
+            }
+            for name, (units, doc) in _OUTPUTS.items()
+        },
+    }
+
+    def __init__(
+        self,
+        grid,
+        source_mask=None,
+        source_thickness=None,
+        rheology=None,
+        density=2000.0,
+        fluid_density=1000.0,
+        particle_spacing=None,
+        max_duration=600.0,
+        depth_threshold=0.05,
+        progress=False,
+    ):
+        if not isinstance(grid, RasterModelGrid):
+            raise ValueError(
+                f"SPHRunout needs a RasterModelGrid, got {type(grid).__name__}"
+            )
+        super().__init__(grid)
+        rheology = Frictional(tan_phi=0.4) if rheology is None else rheology
+        if not isinstance(rheology, RHEOLOGIES):
+            raise ValueError(
+                "rheology must be a Frictional, Bingham or Voellmy instance, "
+                f"got {type(rheology).__name__}"
+            )
+        density = _positive("density", density)
+        fluid_density = _positive("fluid_density", fluid_density, allow_zero=True)
+        if fluid_density > density:
+            raise ValueError(
+                f"fluid_density ({fluid_density}) must not exceed density ({density})"
+            )
+        spacing = 0.5 * min(grid.dx, grid.dy) if particle_spacing is None else particle_spacing
+        spacing = _positive("particle_spacing", spacing)
+        self._max_duration = _positive("max_duration", max_duration)
+        depth_threshold = _positive("depth_threshold", depth_threshold)
+        self._progress = bool(progress)
+
+        kind = _node_kinds(grid)
+        elevation = np.asarray(grid.at_node["topographic__elevation"], dtype=float)
+        bad = (kind != WALL) & ~(np.isfinite(elevation) & (elevation != NODATA))
+        if bad.any():
+            raise ValueError(
+                f"topographic__elevation is NaN or NODATA ({NODATA:g}) at {bad.sum()} "
+                f"node(s) that are not closed (first: node {np.flatnonzero(bad)[0]}); "
+                "close them, e.g. with grid.set_nodata_nodes_to_closed"
+            )
+        mask = self._source_mask(source_mask)
+        if mask.any() and source_thickness is None:
+            raise ValueError("source_thickness is required when a source_mask is given")
+        thickness = self._source_thickness(source_thickness, mask)
+        off_domain = mask & (kind != ACTIVE)
+        if off_domain.any():
+            raise ValueError(
+                f"source_mask selects {off_domain.sum()} node(s) that are not core nodes "
+                f"(first: node {np.flatnonzero(off_domain)[0]})"
+            )
+
+        shape = grid.shape
+        x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
+        terrain = Terrain(elevation.reshape(shape), kind.reshape(shape), x0, y0,
+                          grid.dx, grid.dy)
+        nodes = np.flatnonzero(mask)
+        x, y, volume = seed_lattice(nodes, thickness[nodes], x0, y0, grid.dx, grid.dy,
+                                    shape[0], shape[1], spacing)
+        self._sim = Simulation(terrain, x, y, volume, spacing, rheology, density,
+                               fluid_density, depth_threshold)
+        self._rheology = rheology
+        self._finished = False
+        self.initialize_output_fields()
+        self.grid.at_node["runout__arrival_time"][:] = np.nan
+        self._write_fields()
+
+    def _source_mask(self, source_mask):
+        n = self.grid.number_of_nodes
+        if source_mask is None:
+            return np.zeros(n, dtype=bool)
+        if isinstance(source_mask, str):
+            if source_mask not in self.grid.at_node:
+                raise ValueError(f"source_mask: no node field named {source_mask!r}")
+            source_mask = self.grid.at_node[source_mask]
+        mask = np.asarray(source_mask)
+        if mask.shape != (n,):
+            raise ValueError(
+                f"source_mask must have one value per node, shape ({n},); got shape {mask.shape}"
+            )
+        if mask.dtype == bool:
+            return mask.copy()
+        if np.issubdtype(mask.dtype, np.integer) and np.isin(mask, (0, 1)).all():
+            return mask.astype(bool)
+        raise ValueError(
+            f"source_mask must be boolean (or integers 0/1), got dtype {mask.dtype}"
+        )
+
+    def _source_thickness(self, source_thickness, mask):
+        n = self.grid.number_of_nodes
+        if source_thickness is None:
+            return np.zeros(n)
+        if isinstance(source_thickness, str):
+            if source_thickness not in self.grid.at_node:
+                raise ValueError(f"source_thickness: no node field named {source_thickness!r}")
+            source_thickness = self.grid.at_node[source_thickness]
+        if isinstance(source_thickness, numbers.Real):
+            thickness = np.full(n, float(source_thickness))
+        else:
+            thickness = np.asarray(source_thickness, dtype=float)
+            if thickness.shape != (n,):
+                raise ValueError(
+                    "source_thickness must be a scalar or one value per node, shape "
+                    f"({n},); got shape {thickness.shape}"
+                )
+        bad = mask & ~(np.isfinite(thickness) & (thickness >= 0.0))
+        if bad.any():
+            raise ValueError(
+                f"source_thickness must be finite and >= 0 on the source; it is not at "
+                f"{bad.sum()} node(s) (first: node {np.flatnonzero(bad)[0]}, value "
+                f"{thickness[np.flatnonzero(bad)[0]]})"
+            )
+        return np.where(mask, thickness, 0.0)
+
+    def run_one_step(self, dt=None):
+        """Run the whole event (``dt=None``) or advance by ``dt`` seconds.
+
+        A whole-event run stops when every particle is at rest or at ``max_duration``;
+        the event then counts as ended and all remaining mass as deposit. Peaks and
+        arrival times keep accumulating over successive calls.
+        """
+        sim = self._sim
+        if dt is None:
+            t_end = self._max_duration
+            bar = self._progress_bar(t_end - sim.time)
+            try:
+                sim.run(t_end, progress=None if bar is None else bar.update)
+            finally:
+                if bar is not None:
+                    bar.close()
+            self._finished = True
+        else:
+            dt = _positive("dt", dt)
+            t_end = sim.time + dt
+            sim.run(t_end)
+            sim.time = t_end  # an empty or resting domain still advances its clock
+            self._finished = False
+        self._write_fields()
+
+    def _progress_bar(self, total):
+        if not self._progress:
+            return None
+        from tqdm.auto import tqdm
+
+        return tqdm(total=total, unit="s", desc="SPHRunout", leave=False,
+                    bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated [{elapsed}]")
+
+    def _write_fields(self):
+        sim = self._sim
+        depth, speed, deposit = sim.node_fields(finished=self._finished or self.at_rest)
+        at = self.grid.at_node
+        at["runout__flow_depth"][:] = depth
+        at["runout__flow_speed"][:] = speed
+        at["runout__deposit_thickness"][:] = deposit
+        at["runout__peak_flow_depth"][:] = sim.peak_depth
+        at["runout__peak_velocity"][:] = sim.peak_speed
+        at["runout__peak_momentum_flux"][:] = sim.peak_flux
+        at["runout__arrival_time"][:] = sim.arrival
+
+    @property
+    def particles(self):
+        """The particles in the domain as an ``xarray.Dataset`` (one row per particle)."""
+        return self._sim.state.to_dataset()
+
+    @property
+    def volume_balance(self):
+        """:class:`~landlab_sphflow.ledger.VolumeBalance` of the run so far."""
+        return self._sim.volume_balance(finished=self._finished or self.at_rest)
+
+    @property
+    def n_steps(self):
+        """Number of time steps taken."""
+        return self._sim.n_steps
+
+    @property
+    def n_particles(self):
+        """Number of particles seeded."""
+        return self._sim.state.n
+
+    @property
+    def elapsed_time(self):
+        """Simulated time since release (s)."""
+        return self._sim.time
+
+    @property
+    def at_rest(self):
+        """True once every particle left in the domain is at rest."""
+        return bool(self._sim.at_rest)
+
+    @property
+    def rheology(self):
+        """The rheology in use."""
+        return self._rheology
+
+
+def _positive(name, value, allow_zero=False):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be finite and {bound}, got {value!r}")
+    return value
+
+
+def _node_kinds(grid):
+    """ACTIVE for core nodes, WALL for closed nodes, OPEN for the other boundary nodes."""
+    status = grid.status_at_node
+    kind = np.full(grid.number_of_nodes, OPEN, dtype=np.int8)
+    kind[status == NodeStatus.CORE] = ACTIVE
+    kind[status == NodeStatus.CLOSED] = WALL
+    return kind

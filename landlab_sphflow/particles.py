@@ -1,0 +1,80 @@
+"""Particle state as a struct of arrays: one contiguous row per field of a 2D array.
+
+Rows are addressed by the module constants below (compile-time constants in numba code).
+Columns ``[0, n)`` are real particles; the columns after them hold the mirror ghosts that
+the engine rebuilds every step. ``status`` says whether a particle flows, rests or has
+left the domain (its volume is then in the outflow ledger).
+"""
+import numpy as np
+import xarray as xr
+
+X, Y, VX, VY, VOL, H, ELL, P1, AX, AY, GN, C2, PF, CS, SXX, SXY, SYY, XOLD, YOLD = range(19)
+DUDX, DUDY, DVDX, DVDY, MUEFF = range(19, 24)
+N_FIELDS = 24
+
+FLOWING = 0
+RESTING = 1
+REMOVED = 2
+
+GHOST_FACTOR = 3
+"""Columns reserved per real particle: itself and up to two mirror ghosts on average."""
+
+
+class ParticleState:
+    """The particles of one run.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Horizontal positions (m).
+    volume : array_like
+        Particle volumes V_I (m**3): vertical thickness times horizontal area.
+    smoothing_length : array_like
+        Initial smoothing lengths (m).
+    """
+
+    def __init__(self, x, y, volume, smoothing_length):
+        n = len(x)
+        self.n = n
+        self.fields = np.zeros((N_FIELDS, max(GHOST_FACTOR * n, 1)), dtype=np.float64)
+        self.fields[X, :n] = x
+        self.fields[Y, :n] = y
+        self.fields[VOL, :n] = volume
+        self.fields[ELL, :n] = smoothing_length
+        self.status = np.full(self.fields.shape[1], FLOWING, dtype=np.int8)
+        self.cell_of = np.zeros(self.fields.shape[1], dtype=np.int64)
+        self.order = np.zeros(self.fields.shape[1], dtype=np.int64)
+        self.ghost_source = np.zeros(self.fields.shape[1], dtype=np.int64)
+        self.ghost_mirror = np.zeros(self.fields.shape[1], dtype=np.int8)
+
+    def row(self, index):
+        """View of one field for the real particles."""
+        return self.fields[index, : self.n]
+
+    @property
+    def live(self):
+        return self.status[: self.n] != REMOVED
+
+    def to_dataset(self):
+        """Real particles still in the domain as an ``xarray.Dataset`` (one row each)."""
+        keep = np.flatnonzero(self.live)
+        f = self.fields[:, keep]
+        data = {
+            "x": (f[X], "m", "horizontal position, x"),
+            "y": (f[Y], "m", "horizontal position, y"),
+            "flow_depth": (f[H], "m", "vertical flow thickness by SPH summation"),
+            "vx": (f[VX], "m/s", "depth-averaged velocity, x"),
+            "vy": (f[VY], "m/s", "depth-averaged velocity, y"),
+            "volume": (f[VOL], "m**3", "particle volume"),
+            "basal_pore_pressure": (f[P1], "Pa", "basal excess pore pressure P1"),
+            "smoothing_length": (f[ELL], "m", "SPH smoothing length"),
+        }
+        ds = xr.Dataset(
+            {
+                name: ("particle", values, {"units": units, "long_name": long_name})
+                for name, (values, units, long_name) in data.items()
+            },
+            coords={"particle": keep},
+        )
+        ds["at_rest"] = ("particle", self.status[keep] == RESTING)
+        return ds

@@ -1,0 +1,222 @@
+"""Rheologies: parameter dataclasses that validate themselves, and their basal stresses.
+
+Each law gives the basal resistance as a deceleration magnitude ``tau_b / (rho h)`` (m/s**2)
+acting against the velocity; the integrator applies it with the friction clamp, so it can
+stop a particle but never reverse it. Units are SI throughout.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+FRICTIONAL = 0
+BINGHAM = 1
+VOELLMY = 2
+
+
+def _check(name, value, low=None, high=None, low_open=False):
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if low is not None and (value < low or (low_open and value == low)):
+        bound = ">" if low_open else ">="
+        raise ValueError(f"{name} must be {bound} {low}, got {value!r}")
+    if high is not None and value > high:
+        raise ValueError(f"{name} must be <= {high}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Frictional:
+    """Frictional (Coulomb) fluid with basal pore pressure (section 3.2, eqs. 31-34).
+
+    Parameters
+    ----------
+    tan_phi : float
+        Tangent of the friction angle of the flowing soil (Table I's tan phi).
+    tan_delta : float, optional
+        Tangent of the basal friction angle; the basal friction is
+        min(tan_delta, tan_phi) (eq. 33). Defaults to ``tan_phi``.
+    pw_rel : float
+        Initial basal excess pore pressure relative to the effective overburden, in [0, 1]
+        (Table I's p_w^rel; 1 is liquefaction).
+    hw_rel : float
+        Thickness of the basal saturated layer relative to the flow depth, in [0, 1]
+        (Table I's h_w^rel; 0 is dry material, which then carries no pore pressure).
+    b_fact : float
+        Consolidation factor B_fact = pi**2 c_v / 4 in m**2/s (0: undrained).
+
+    Examples
+    --------
+    >>> from landlab_sphflow import Frictional
+    >>> Frictional(tan_phi=0.4, pw_rel=1.0, hw_rel=0.25, b_fact=0.011).tan_basal
+    0.4
+    >>> Frictional(tan_phi=-0.1)
+    Traceback (most recent call last):
+    ...
+    ValueError: tan_phi must be >= 0.0, got -0.1
+    """
+
+    tan_phi: float
+    tan_delta: float | None = None
+    pw_rel: float = 0.0
+    hw_rel: float = 0.0
+    b_fact: float = 0.0
+
+    def __post_init__(self):
+        _check("tan_phi", self.tan_phi, low=0.0)
+        if self.tan_delta is not None:
+            _check("tan_delta", self.tan_delta, low=0.0)
+        _check("pw_rel", self.pw_rel, low=0.0, high=1.0)
+        _check("hw_rel", self.hw_rel, low=0.0, high=1.0)
+        _check("b_fact", self.b_fact, low=0.0)
+
+    @property
+    def tan_basal(self):
+        """Basal friction tan(phi_b) = min(tan delta, tan phi) (eq. 33)."""
+        if self.tan_delta is None:
+            return float(self.tan_phi)
+        return float(min(self.tan_delta, self.tan_phi))
+
+    def engine_parameters(self):
+        return FRICTIONAL, np.array(
+            [self.tan_basal, self.hw_rel, self.pw_rel, self.b_fact], dtype=np.float64
+        )
+
+
+@dataclass(frozen=True)
+class Bingham:
+    """Bingham fluid (section 3.1, eqs. 20-22).
+
+    Parameters
+    ----------
+    yield_stress : float
+        Yield stress tau_y in Pa.
+    viscosity : float
+        Bingham (plastic) viscosity mu in Pa s.
+    closure : {"cubic", "quadratic"}
+        Basal shear from the exact root of P3 (eq. 21) or from the paper's best
+        uniform quadratic approximation P2.
+
+    Examples
+    --------
+    >>> from landlab_sphflow import Bingham
+    >>> Bingham(yield_stress=1e4, viscosity=3000.0).closure
+    'cubic'
+    >>> Bingham(yield_stress=1e4, viscosity=-1.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: viscosity must be >= 0.0, got -1.0
+    """
+
+    yield_stress: float
+    viscosity: float
+    closure: str = "cubic"
+
+    def __post_init__(self):
+        _check("yield_stress", self.yield_stress, low=0.0)
+        _check("viscosity", self.viscosity, low=0.0)
+        if self.closure not in ("cubic", "quadratic"):
+            raise ValueError(f"closure must be 'cubic' or 'quadratic', got {self.closure!r}")
+        if self.yield_stress == 0.0 and self.viscosity == 0.0:
+            raise ValueError("yield_stress and viscosity cannot both be zero")
+
+    def engine_parameters(self):
+        quadratic = 1.0 if self.closure == "quadratic" else 0.0
+        return BINGHAM, np.array(
+            [self.yield_stress, self.viscosity, quadratic, 0.0], dtype=np.float64
+        )
+
+
+@dataclass(frozen=True)
+class Voellmy:
+    """Voellmy law, tau_b = mu sigma_b + rho g v**2 / xi (dry material).
+
+    Parameters
+    ----------
+    mu : float
+        Coulomb friction coefficient (dimensionless).
+    xi : float
+        Turbulence coefficient in m/s**2.
+
+    Examples
+    --------
+    >>> from landlab_sphflow import Voellmy
+    >>> Voellmy(mu=0.2, xi=500.0).xi
+    500.0
+    >>> Voellmy(mu=0.2, xi=0.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: xi must be > 0.0, got 0.0
+    """
+
+    mu: float
+    xi: float
+
+    def __post_init__(self):
+        _check("mu", self.mu, low=0.0)
+        _check("xi", self.xi, low=0.0, low_open=True)
+
+    def engine_parameters(self):
+        return VOELLMY, np.array([self.mu, self.xi, 0.0, 0.0], dtype=np.float64)
+
+
+RHEOLOGIES = (Frictional, Bingham, Voellmy)
+
+
+@njit(cache=True, inline="always")
+def frictional_resistance(params, h, g_n, p1, rho, rho_w):
+    """Frictional basal resistance (eqs. 31-34) over rho h.
+
+    tau_b = tan(phi_b) max(sigma'_b, 0) with sigma'_b = rho g_n h - rho_w g_n h_w - P1.
+    """
+    sigma_eff = g_n * h * (rho - rho_w * params[1]) - p1
+    return params[0] * max(sigma_eff, 0.0) / (rho * h)
+
+
+@njit(cache=True, inline="always")
+def bingham_plug_ratio(a, quadratic):
+    """Plug ratio eta = h_p / h in (0, 1] for a = 6 mu v / (h tau_y) >= 0 (eq. 21).
+
+    Exact: the root in (0, 1] of P3 = eta**3 - (3 + a) eta + 2 (trigonometric form).
+    Quadratic: the smaller root of P2 = 3/2 eta**2 - (57/16 + a) eta + 65/32.
+    """
+    if quadratic:
+        b = 57.0 / 16.0 + a
+        eta = (b - math.sqrt(b * b - 6.0 * 65.0 / 32.0)) / 3.0
+        return min(eta, 1.0)
+    s = 3.0 + a
+    arg = -((3.0 / s) ** 1.5)
+    theta = math.acos(max(arg, -1.0)) / 3.0
+    return 2.0 * math.sqrt(s / 3.0) * math.cos(theta - 2.0 * math.pi / 3.0)
+
+
+@njit(cache=True, inline="always")
+def bingham_resistance(params, h, speed, rho):
+    """Bingham basal shear tau_B = tau_y / eta (eqs. 20-21) over rho h.
+
+    With tau_y = 0 the law is Newtonian, tau_B = 3 mu v / h.
+    """
+    tau_y = params[0]
+    mu = params[1]
+    if tau_y <= 0.0:
+        return 3.0 * mu * speed / (rho * h * h)
+    eta = bingham_plug_ratio(6.0 * mu * speed / (h * tau_y), params[2] > 0.5)
+    return tau_y / (eta * rho * h)
+
+
+@njit(cache=True, inline="always")
+def voellmy_resistance(params, h, g_n, speed, g):
+    """Voellmy basal resistance (mu rho g_n h + rho g v**2 / xi) over rho h."""
+    return params[0] * g_n + g * speed * speed / (params[1] * h)
+
+
+@njit(cache=True, inline="always")
+def basal_resistance(kind, params, h, g_n, p1, speed, rho, rho_w, g):
+    """Basal resistance tau_b / (rho h) in m/s**2 of the law ``kind``."""
+    if kind == FRICTIONAL:
+        return frictional_resistance(params, h, g_n, p1, rho, rho_w)
+    if kind == BINGHAM:
+        return bingham_resistance(params, h, speed, rho)
+    return voellmy_resistance(params, h, g_n, speed, g)

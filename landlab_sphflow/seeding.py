@@ -1,0 +1,77 @@
+"""Particles from a source: a regular lattice over the source nodes' cells.
+
+The lattice is global (aligned with the grid origin), so neighbouring source cells join
+without seams. Each cell's volume, thickness x cell area, is shared equally among the lattice
+points that fall in it, so the seeded volume equals the source volume exactly.
+"""
+import numpy as np
+
+SMOOTHING_RATIO = 1.3
+"""Initial smoothing length over particle spacing (about 21 neighbours in the support)."""
+
+
+def seed_lattice(source_nodes, thickness, x0, y0, dx, dy, n_rows, n_cols, spacing):
+    """Positions and volumes of particles filling the cells of ``source_nodes``.
+
+    Parameters
+    ----------
+    source_nodes : ndarray of int
+        Flat node ids (row-major) of the source.
+    thickness : ndarray of float
+        Vertical thickness (m) at those nodes.
+    x0, y0, dx, dy : float
+        Position of node 0 and the node spacing.
+    n_rows, n_cols : int
+        Grid shape.
+    spacing : float
+        Lattice spacing (m).
+
+    Returns
+    -------
+    x, y, volume : ndarray
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y, v = seed_lattice(np.array([4]), np.array([2.0]), 0.0, 0.0, 1.0, 1.0, 3, 3, 0.5)
+    >>> len(x), float(v.sum())
+    (4, 2.0)
+    """
+    source_nodes = np.asarray(source_nodes, dtype=np.int64)
+    keep = thickness > 0.0
+    source_nodes = source_nodes[keep]
+    thickness = np.asarray(thickness, dtype=np.float64)[keep]
+    if source_nodes.size == 0:
+        empty = np.zeros(0)
+        return empty, empty.copy(), empty.copy()
+    rows, cols = np.divmod(source_nodes, n_cols)
+    xs, ys, owner = [], [], []
+    # lattice points k with x = x_left + (k + 1/2) s, x_left the grid's left cell face
+    x_left = x0 - 0.5 * dx
+    y_bottom = y0 - 0.5 * dy
+    for index, (r, c) in enumerate(zip(rows, cols)):
+        kx = np.arange(np.ceil((c * dx) / spacing - 0.5), np.ceil(((c + 1) * dx) / spacing - 0.5))
+        ky = np.arange(np.ceil((r * dy) / spacing - 0.5), np.ceil(((r + 1) * dy) / spacing - 0.5))
+        if kx.size == 0 or ky.size == 0:  # lattice coarser than the cell: one at its centre
+            kx = np.array([(c + 0.5) * dx / spacing - 0.5])
+            ky = np.array([(r + 0.5) * dy / spacing - 0.5])
+        gx, gy = np.meshgrid(x_left + (kx + 0.5) * spacing, y_bottom + (ky + 0.5) * spacing)
+        xs.append(gx.ravel())
+        ys.append(gy.ravel())
+        owner.append(np.full(gx.size, index))
+    owner = np.concatenate(owner)
+    per_cell = np.bincount(owner, minlength=source_nodes.size)
+    volume = thickness[owner] * dx * dy / per_cell[owner]
+    return np.concatenate(xs), np.concatenate(ys), volume
+
+
+def initial_pore_pressure(rheology, depth, g_n, density, fluid_density):
+    """P1(0) = pw_rel (rho g_n h - rho_w g_n h_w), h_w = hw_rel h (DESIGN.md, eqs. 31-34).
+
+    Zero for dry material (hw_rel = 0) and for laws without pore pressure.
+    """
+    pw_rel = getattr(rheology, "pw_rel", 0.0)
+    hw_rel = getattr(rheology, "hw_rel", 0.0)
+    if hw_rel == 0.0:
+        return np.zeros_like(depth)
+    return pw_rel * g_n * depth * (density - fluid_density * hw_rel)

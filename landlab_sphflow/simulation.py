@@ -1,0 +1,141 @@
+"""The driver: particles, terrain and accumulators of one run, stepped by the engine.
+
+Plain numpy in, plain numpy out: the component gathers its inputs from the grid and
+reads the results from here.
+"""
+import math
+import time
+
+import numpy as np
+
+from .ledger import VolumeBalance
+from .mapping import node_depth_and_speed
+from .particles import ELL, GN, H, P1, REMOVED, RESTING, VOL, ParticleState
+from .rheology import Frictional
+from .seeding import SMOOTHING_RATIO, initial_pore_pressure
+from .sph import integrator
+from .sph.integrator import advance, evaluate_rates
+
+GRAVITY = 9.81
+CFL_NUMBER = 0.3
+MAX_SMOOTHING_GROWTH = 3.0
+"""Smoothing lengths may grow to this many times their initial value in thinning flow."""
+SMOOTHING_EXPONENT = 0.5
+"""ell ~ (V/h)**exponent: 0.5 keeps the neighbour count of a 2D lattice as it thins."""
+STEPS_PER_CALL = 100
+
+
+class Simulation:
+    """One SPH run on a terrain.
+
+    Parameters
+    ----------
+    terrain : Terrain
+        Basal surface and node kinds.
+    x, y, volume : ndarray
+        Seeded particles.
+    spacing : float
+        Lattice spacing the particles were seeded at (m).
+    rheology : Frictional, Bingham or Voellmy
+    density, fluid_density : float
+        Mixture and pore-fluid densities (kg/m**3).
+    depth_threshold : float
+        Depth above which a node counts as reached (m).
+    """
+
+    def __init__(self, terrain, x, y, volume, spacing, rheology, density, fluid_density,
+                 depth_threshold):
+        self.terrain = terrain
+        self.rheology = rheology
+        ell0 = SMOOTHING_RATIO * spacing
+        self.state = ParticleState(x, y, volume, np.full(len(x), ell0))
+        self.physics = np.array(
+            [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold], dtype=np.float64
+        )
+        self.law = np.array(
+            [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0]
+        )
+        self.rheo_kind, self.rheo = rheology.engine_parameters()
+        n_nodes = terrain.kind.size
+        self._scratch_volume = np.zeros(n_nodes)
+        self._scratch_momentum = np.zeros(n_nodes)
+        self.peak_depth = np.zeros(n_nodes)
+        self.peak_speed = np.zeros(n_nodes)
+        self.peak_flux = np.zeros(n_nodes)
+        self.arrival = np.full(n_nodes, np.nan)
+        self.time = 0.0
+        self.n_steps = 0
+        self.outflow = 0.0
+        self.initial_volume = float(np.sum(volume))
+        self.at_rest = len(x) == 0
+        self.wall_time = 0.0
+        self._dt = self._evaluate()
+        if isinstance(rheology, Frictional):
+            s = self.state
+            s.row(P1)[:] = initial_pore_pressure(
+                rheology, s.row(H), s.row(GN), density, fluid_density
+            )
+            self._dt = self._evaluate()
+
+    def _evaluate(self):
+        s = self.state
+        if s.n == 0:
+            return math.inf
+        t = self.terrain
+        return evaluate_rates(
+            s.fields, s.status, s.n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
+            t.kind, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind, self.rheo,
+        )
+
+    def run(self, t_end, progress=None, max_steps=None):
+        """Advance to ``t_end`` (s) or until the whole mass rests; returns steps taken."""
+        s = self.state
+        t = self.terrain
+        start = time.perf_counter()
+        taken = 0
+        while self.time < t_end and not (self.at_rest and self.n_steps > 0) and s.n > 0:
+            chunk = STEPS_PER_CALL if max_steps is None else min(STEPS_PER_CALL, max_steps - taken)
+            if chunk <= 0:
+                break
+            t_before = self.time
+            self.time, self._dt, steps, outflow, self.at_rest = advance(
+                s.fields, s.status, s.n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
+                t.kind, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind,
+                self.rheo, self.time, t_end, self._dt, chunk, self._scratch_volume,
+                self._scratch_momentum, self.peak_depth, self.peak_speed, self.peak_flux,
+                self.arrival,
+            )
+            self.n_steps += steps
+            taken += steps
+            self.outflow += outflow
+            if progress is not None:
+                progress(self.time - t_before)
+            if not math.isfinite(self._dt):
+                break
+        self.wall_time += time.perf_counter() - start
+        return taken
+
+    def volume_balance(self, finished=False):
+        """The ledger now; with ``finished`` every particle left counts as deposited."""
+        s = self.state
+        live = s.status[: s.n] != REMOVED
+        volume = s.row(VOL)
+        resting = live & ((s.status[: s.n] == RESTING) | finished)
+        return VolumeBalance(
+            initial=self.initial_volume,
+            flowing=float(volume[live & ~resting].sum()),
+            deposited=float(volume[resting].sum()),
+            outflow=self.outflow,
+        )
+
+    def node_fields(self, finished=False):
+        """Mapped depth, speed and deposit thickness at nodes (flat arrays)."""
+        s = self.state
+        t = self.terrain
+        depth, speed = node_depth_and_speed(s.fields, s.status, s.n, t.kind, t.geometry)
+        if finished:
+            deposit = depth.copy()
+        else:
+            deposit, _ = node_depth_and_speed(s.fields, s.status, s.n, t.kind, t.geometry,
+                                              resting_only=True)
+        return depth, speed, deposit

@@ -1,0 +1,156 @@
+"""Walls and open boundaries of a raster domain.
+
+The domain is the union of the cells of active nodes. A wall lies on each face between an
+active cell and a WALL (closed-node) cell; it is frictionless and enforced two ways:
+mirror ghosts (reflections of the particles within reach of a wall line, rebuilt every
+step) complete the kernel sums, and a particle that steps into a wall cell is reflected
+back across the face it crossed. A particle that steps into an OPEN cell or off the grid
+is removed and its volume booked as outflow.
+"""
+import math
+
+from numba import njit
+
+from ..particles import ELL, REMOVED, VOL, VX, VY, X, XOLD, Y, YOLD
+from ..terrain import OPEN, WALL
+
+MIRROR_X = 1
+MIRROR_Y = 2
+
+
+@njit(cache=True, inline="always")
+def node_of(geometry, n_rows, n_cols, x, y):
+    """(row, col) of the node whose cell holds (x, y); (-1, -1) off the grid."""
+    col = int(math.floor((x - geometry[0]) / geometry[2] + 0.5))
+    row = int(math.floor((y - geometry[1]) / geometry[3] + 0.5))
+    if col < 0 or col >= n_cols or row < 0 or row >= n_rows:
+        return -1, -1
+    return row, col
+
+
+@njit(cache=True, inline="always")
+def _wall_face(kind, geometry, row, col, d_row, d_col, reach, position):
+    """Coordinate of the nearest wall face from node (row, col) along (d_row, d_col).
+
+    Scans the cells along that direction that lie within ``reach`` of ``position``;
+    returns NaN if an open cell, the grid edge or the end of the reach comes first.
+    """
+    n_rows, n_cols = kind.shape
+    spacing = geometry[2] if d_col != 0 else geometry[3]
+    origin = geometry[0] if d_col != 0 else geometry[1]
+    k = 1
+    while True:
+        r = row + k * d_row
+        c = col + k * d_col
+        if r < 0 or r >= n_rows or c < 0 or c >= n_cols:
+            return math.nan
+        index = c if d_col != 0 else r
+        step = d_col if d_col != 0 else d_row
+        face = origin + (index - 0.5 * step) * spacing
+        if abs(position - face) >= reach:
+            return math.nan
+        if kind[r, c] == WALL:
+            return face
+        if kind[r, c] == OPEN:
+            return math.nan
+        k += 1
+
+
+@njit(cache=True, inline="always")
+def _nearer(position, a, b):
+    """The nearer of two wall coordinates (NaN means none)."""
+    if math.isnan(a):
+        return b
+    if math.isnan(b) or abs(position - a) <= abs(position - b):
+        return a
+    return b
+
+
+@njit(cache=True, inline="always")
+def _add_ghost(fields, status, source, mirror, slot, i, x, y, flags):
+    fields[X, slot] = x
+    fields[Y, slot] = y
+    fields[VX, slot] = -fields[VX, i] if flags & MIRROR_X else fields[VX, i]
+    fields[VY, slot] = -fields[VY, i] if flags & MIRROR_Y else fields[VY, i]
+    fields[VOL, slot] = fields[VOL, i]
+    fields[ELL, slot] = fields[ELL, i]
+    status[slot] = 0
+    source[slot] = i
+    mirror[slot] = flags
+
+
+@njit(cache=True)
+def make_ghosts(fields, status, n, kind, geometry, reach, source, mirror):
+    """Append mirror ghosts of the live particles within ``reach`` of a wall line.
+
+    A particle near one wall gets one ghost; near a concave corner (a wall along x and one
+    along y) also the ghost mirrored across both. Returns the number of ghosts, which
+    occupy columns n, n + 1, ...; stops adding (and returns -1) when the arrays are full.
+    """
+    n_rows, n_cols = kind.shape
+    capacity = fields.shape[1]
+    slot = n
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        x = fields[X, i]
+        y = fields[Y, i]
+        row, col = node_of(geometry, n_rows, n_cols, x, y)
+        if row < 0:
+            continue
+        fx = _nearer(x, _wall_face(kind, geometry, row, col, 0, -1, reach, x),
+                     _wall_face(kind, geometry, row, col, 0, 1, reach, x))
+        fy = _nearer(y, _wall_face(kind, geometry, row, col, -1, 0, reach, y),
+                     _wall_face(kind, geometry, row, col, 1, 0, reach, y))
+        if slot + 3 > capacity:
+            return -1
+        if not math.isnan(fx):
+            _add_ghost(fields, status, source, mirror, slot, i, 2.0 * fx - x, y, MIRROR_X)
+            slot += 1
+        if not math.isnan(fy):
+            _add_ghost(fields, status, source, mirror, slot, i, x, 2.0 * fy - y, MIRROR_Y)
+            slot += 1
+        if not (math.isnan(fx) or math.isnan(fy)):
+            _add_ghost(
+                fields, status, source, mirror, slot, i, 2.0 * fx - x, 2.0 * fy - y,
+                MIRROR_X | MIRROR_Y,
+            )
+            slot += 1
+    return slot - n
+
+
+@njit(cache=True)
+def apply_boundaries(fields, status, n, kind, geometry):
+    """Reflect particles that stepped into wall cells; remove those that left the domain.
+
+    Returns the volume removed this step (the outflow).
+    """
+    n_rows, n_cols = kind.shape
+    outflow = 0.0
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        row, col = node_of(geometry, n_rows, n_cols, fields[X, i], fields[Y, i])
+        if row >= 0 and kind[row, col] == WALL:
+            row0, col0 = node_of(geometry, n_rows, n_cols, fields[XOLD, i], fields[YOLD, i])
+            if col != col0 and kind[row0, col] == WALL:
+                face = geometry[0] + (col0 + 0.5 * (col - col0)) * geometry[2]
+                fields[X, i] = 2.0 * face - fields[X, i]
+                fields[VX, i] = -fields[VX, i]
+            row, col = node_of(geometry, n_rows, n_cols, fields[X, i], fields[Y, i])
+            if row >= 0 and row != row0 and kind[row, col] == WALL:
+                face = geometry[1] + (row0 + 0.5 * (row - row0)) * geometry[3]
+                fields[Y, i] = 2.0 * face - fields[Y, i]
+                fields[VY, i] = -fields[VY, i]
+            row, col = node_of(geometry, n_rows, n_cols, fields[X, i], fields[Y, i])
+            if row >= 0 and kind[row, col] == WALL:
+                # a diagonal step into a wall corner: go back and stop
+                fields[X, i] = fields[XOLD, i]
+                fields[Y, i] = fields[YOLD, i]
+                fields[VX, i] = 0.0
+                fields[VY, i] = 0.0
+                continue
+        if row < 0 or kind[row, col] == OPEN:
+            status[i] = REMOVED
+            outflow += fields[VOL, i]
+    return outflow

@@ -1,0 +1,278 @@
+"""Time integration: adaptive step, kick-drift-kick leapfrog, friction clamp, boundaries.
+
+One step (second order, one rate evaluation):
+
+1. half kick with the stored driving acceleration, then the basal resistance reduces the
+   speed towards zero within that half step (the friction clamp: resistance never reverses
+   the motion, so a mass below its yield state stays exactly at rest);
+2. drift, walls and open boundaries, pore-pressure dissipation over the step;
+3. rate evaluation at the new positions (ghosts, cells, depth, smoothing lengths, terrain
+   terms, stresses, pair forces) and the next time step;
+4. second clamped half kick; then the observers update the node accumulators.
+
+The whole loop runs in numba; the driver calls :func:`advance` in chunks.
+"""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..mapping import observe
+from ..particles import (
+    AX, AY, C2, CS, DUDX, DUDY, DVDX, DVDY, ELL, FLOWING, GN, H, MUEFF, P1, PF, REMOVED,
+    RESTING, SXX, SXY, SYY, VOL, VX, VY, X, XOLD, Y, YOLD,
+)
+from ..rheology import BINGHAM, FRICTIONAL, basal_resistance
+from ..terrain import sample_terrain
+from .boundaries import MIRROR_X, MIRROR_Y, apply_boundaries, make_ghosts
+from .neighbours import bin_particles
+from .rates import (
+    artificial_viscosity_pair, bingham_depth_averaged_stress, depth_by_summation,
+    normal_gravity, pair_kernel, pore_pressure_decay, pressure_coefficient, pressure_pair,
+    slope_gravity, stress_pair, velocity_gradient, wave_speed,
+)
+
+# physics: array of scalars passed to the engine
+G, RHO, RHO_W, CFL, THRESHOLD = range(5)
+# smoothing-length law ell = ell0 * (area / (V / h))**(-alpha / 2) clipped to [min, max]
+ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX = range(5)
+BINGHAM_RATE_FLOOR_FACTOR = 10.0
+"""The yield part of the Bingham in-plane viscosity is capped at this many times mu."""
+
+
+@njit(cache=True, parallel=True)
+def update_smoothing_lengths(fields, status, n, law):
+    """ell_I = ell0 (V_I / (A0 h_I))**alpha, clipped: follows the local particle spacing."""
+    for i in prange(n):
+        if status[i] == REMOVED:
+            continue
+        ratio = fields[VOL, i] / (law[AREA] * fields[H, i])
+        ell = law[ELL0] * ratio ** law[ALPHA]
+        fields[ELL, i] = min(max(ell, law[ELL_MIN]), law[ELL_MAX])
+
+
+@njit(cache=True, parallel=True)
+def terrain_terms(fields, status, n, surfaces, geometry, physics):
+    """Per particle: c**2, g_n, pressure coefficient, wave speed and slope gravity."""
+    for i in prange(n):
+        if status[i] == REMOVED:
+            continue
+        _, zx, zy, zxx, zxy, zyy = sample_terrain(surfaces, geometry, fields[X, i], fields[Y, i])
+        c2, g_n = normal_gravity(physics[G], zx, zy, zxx, zxy, zyy, fields[VX, i], fields[VY, i])
+        fields[C2, i] = c2
+        fields[GN, i] = g_n
+        fields[PF, i] = pressure_coefficient(c2, g_n)
+        fields[CS, i] = wave_speed(c2, g_n, fields[H, i])
+        fields[AX, i], fields[AY, i] = slope_gravity(g_n, zx, zy)
+
+
+@njit(cache=True, parallel=True)
+def bingham_stresses(fields, status, n, rheo):
+    """Depth-averaged Bingham stress of each real particle from its velocity gradient."""
+    floor = rheo[0] / (2.0 * BINGHAM_RATE_FLOOR_FACTOR * max(rheo[1], 1e-12))
+    for i in prange(n):
+        if status[i] == REMOVED:
+            continue
+        sxx, sxy, syy, mu_eff = bingham_depth_averaged_stress(
+            fields[DUDX, i], fields[DUDY, i], fields[DVDX, i], fields[DVDY, i],
+            rheo[0], rheo[1], max(floor, 1e-12),
+        )
+        fields[SXX, i] = sxx
+        fields[SXY, i] = sxy
+        fields[SYY, i] = syy
+        fields[MUEFF, i] = mu_eff
+
+
+@njit(cache=True)
+def sync_ghosts(fields, n, n_total, source, mirror, rows):
+    """Copy the listed rows from each ghost's source; shear stress flips per mirror axis."""
+    for g in range(n, n_total):
+        i = source[g]
+        for r in rows:
+            value = fields[r, i]
+            if r == SXY and (mirror[g] == MIRROR_X or mirror[g] == MIRROR_Y):
+                value = -value
+            fields[r, g] = value
+
+
+@njit(cache=True, parallel=True)
+def pair_forces(fields, status, n, cell_of, order, cell_start, n_cols, n_rows, with_stress, rho):
+    """Add the pair terms (pressure, artificial viscosity, stress) to the accelerations."""
+    for i in prange(n):
+        c = cell_of[i]
+        if c < 0:
+            continue
+        ci = c % n_cols
+        cj = c // n_cols
+        xi = fields[X, i]
+        yi = fields[Y, i]
+        ax = 0.0
+        ay = 0.0
+        for row in range(max(cj - 1, 0), min(cj + 2, n_rows)):
+            for col in range(max(ci - 1, 0), min(ci + 2, n_cols)):
+                cell = row * n_cols + col
+                for k in range(cell_start[cell], cell_start[cell + 1]):
+                    j = order[k]
+                    r, _, dw = pair_kernel(xi, yi, fields[X, j], fields[Y, j],
+                                           fields[ELL, i], fields[ELL, j])
+                    if r <= 0.0 or dw == 0.0:
+                        continue
+                    xij = xi - fields[X, j]
+                    yij = yi - fields[Y, j]
+                    dwx = dw * xij / r
+                    dwy = dw * yij / r
+                    v_j = fields[VOL, j]
+                    px, py = pressure_pair(fields[PF, i], fields[PF, j], v_j, dwx, dwy)
+                    ax += px
+                    ay += py
+                    qx, qy = artificial_viscosity_pair(
+                        fields[VX, i] - fields[VX, j], fields[VY, i] - fields[VY, j],
+                        xij, yij, r * r, 0.5 * (fields[ELL, i] + fields[ELL, j]),
+                        0.5 * (fields[CS, i] + fields[CS, j]),
+                        0.5 * (fields[H, i] + fields[H, j]), v_j, dwx, dwy,
+                    )
+                    ax += qx
+                    ay += qy
+                    if with_stress:
+                        sx, sy = stress_pair(
+                            fields[SXX, i], fields[SXY, i], fields[SYY, i],
+                            fields[SXX, j], fields[SXY, j], fields[SYY, j],
+                            fields[H, i], fields[H, j], v_j, rho, dwx, dwy,
+                        )
+                        ax += sx
+                        ay += sy
+        fields[AX, i] += ax
+        fields[AY, i] += ay
+
+
+@njit(cache=True)
+def stable_time_step(fields, status, n, physics, with_stress):
+    """Largest stable step: CFL on wave + flow speed, force and viscous limits."""
+    dt = np.inf
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        ell = fields[ELL, i]
+        speed = math.hypot(fields[VX, i], fields[VY, i])
+        dt = min(dt, physics[CFL] * ell / (fields[CS, i] + speed + 1e-12))
+        accel = math.hypot(fields[AX, i], fields[AY, i])
+        if accel > 0.0:
+            dt = min(dt, 0.25 * math.sqrt(ell / accel))
+        if with_stress:
+            dt = min(dt, 0.125 * ell * ell * physics[RHO] / fields[MUEFF, i])
+    return dt
+
+
+@njit(cache=True)
+def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, surfaces,
+                   geometry, physics, law, rheo_kind, rheo):
+    """All rates at the current positions; returns the next stable time step."""
+    ell_max = 0.0
+    for i in range(n):
+        if status[i] != REMOVED:
+            ell_max = max(ell_max, fields[ELL, i])
+    if ell_max == 0.0:
+        return np.inf
+    reach = 2.0 * ell_max
+    n_ghosts = make_ghosts(fields, status, n, kind, geometry, reach, source, mirror)
+    n_total = n + n_ghosts
+    _, _, n_cols, n_rows, cell_start = bin_particles(
+        fields[X], fields[Y], n_total, status < REMOVED, reach, cell_of, order
+    )
+    depth_by_summation(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
+                       cell_of, order, cell_start, n_cols, n_rows)
+    terrain_terms(fields, status, n, surfaces, geometry, physics)
+    sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
+    with_stress = rheo_kind == BINGHAM
+    if with_stress:
+        velocity_gradient(n, fields[X], fields[Y], fields[VX], fields[VY], fields[VOL],
+                          fields[H], fields[ELL], cell_of, order, cell_start, n_cols, n_rows,
+                          fields[DUDX], fields[DUDY], fields[DVDX], fields[DVDY])
+        bingham_stresses(fields, status, n, rheo)
+        sync_ghosts(fields, n, n_total, source, mirror, (SXX, SXY, SYY))
+    pair_forces(fields, status, n, cell_of, order, cell_start, n_cols, n_rows,
+                with_stress, physics[RHO])
+    dt = stable_time_step(fields, status, n, physics, with_stress)
+    update_smoothing_lengths(fields, status, n, law)
+    return dt
+
+
+@njit(cache=True, parallel=True)
+def clamped_kick(fields, status, n, half_dt, physics, rheo_kind, rheo):
+    """v += a dt/2, then basal resistance reduces |v| towards zero, never past it."""
+    for i in prange(n):
+        if status[i] == REMOVED:
+            continue
+        vx = fields[VX, i] + half_dt * fields[AX, i]
+        vy = fields[VY, i] + half_dt * fields[AY, i]
+        speed = math.hypot(vx, vy)
+        resistance = basal_resistance(rheo_kind, rheo, fields[H, i], fields[GN, i],
+                                      fields[P1, i], speed, physics[RHO], physics[RHO_W],
+                                      physics[G])
+        loss = resistance * half_dt
+        if speed <= loss:
+            fields[VX, i] = 0.0
+            fields[VY, i] = 0.0
+        else:
+            scale = 1.0 - loss / speed
+            fields[VX, i] = vx * scale
+            fields[VY, i] = vy * scale
+
+
+@njit(cache=True, parallel=True)
+def drift(fields, status, n, dt, rheo_kind, rheo):
+    """x += v dt, and the basal pore pressure dissipates over the step."""
+    for i in prange(n):
+        if status[i] == REMOVED:
+            continue
+        fields[XOLD, i] = fields[X, i]
+        fields[YOLD, i] = fields[Y, i]
+        fields[X, i] += dt * fields[VX, i]
+        fields[Y, i] += dt * fields[VY, i]
+        if rheo_kind == FRICTIONAL:
+            fields[P1, i] = pore_pressure_decay(fields[P1, i], rheo[3], rheo[1] * fields[H, i], dt)
+
+
+@njit(cache=True)
+def update_status(fields, status, n):
+    """Mark particles with zero velocity as resting; True if every live particle rests."""
+    all_rest = True
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        if fields[VX, i] == 0.0 and fields[VY, i] == 0.0:
+            status[i] = RESTING
+        else:
+            status[i] = FLOWING
+            all_rest = False
+    return all_rest
+
+
+@njit(cache=True)
+def advance(fields, status, n, cell_of, order, source, mirror, kind, surfaces, geometry,
+            physics, law, rheo_kind, rheo, t, t_end, dt, max_steps, acc_volume, acc_momentum,
+            peak_depth, peak_speed, peak_flux, arrival):
+    """Step until ``t_end``, rest, ``max_steps`` steps or no particles are left.
+
+    Expects the rates of the current state to be evaluated (``dt`` is the stable step they
+    gave). Returns ``(t, dt, steps, outflow, at_rest)``.
+    """
+    outflow = 0.0
+    steps = 0
+    at_rest = False
+    while steps < max_steps and t < t_end:
+        step = min(dt, t_end - t)
+        clamped_kick(fields, status, n, 0.5 * step, physics, rheo_kind, rheo)
+        drift(fields, status, n, step, rheo_kind, rheo)
+        outflow += apply_boundaries(fields, status, n, kind, geometry)
+        dt = evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, surfaces,
+                            geometry, physics, law, rheo_kind, rheo)
+        clamped_kick(fields, status, n, 0.5 * step, physics, rheo_kind, rheo)
+        t += step
+        steps += 1
+        at_rest = update_status(fields, status, n)
+        observe(fields, status, n, kind, geometry, t, physics[THRESHOLD], acc_volume,
+                acc_momentum, peak_depth, peak_speed, peak_flux, arrival)
+        if at_rest or not np.isfinite(dt):
+            break
+    return t, dt, steps, outflow, at_rest

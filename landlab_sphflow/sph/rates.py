@@ -1,0 +1,184 @@
+"""The rates of the depth-integrated model, one physical term per function.
+
+Notation follows Pastor et al. (2009) and ``DESIGN.md``: particle I carries a volume V_I
+(the paper's fictitious mass m_I, eq. 50), a vertical thickness h_I and a horizontal
+depth-averaged velocity v_I. c_I**2 = 1 / (1 + |grad Z|**2) is the squared cosine of the
+terrain slope and g_n = c**2 (g + v^T H(Z) v) the normal stress per unit vertical thickness
+and density, the curvature part being the centripetal V**2/R term of section 2.
+
+All pair terms use the symmetrised kernel W_IJ = (W(r, l_I) + W(r, l_J)) / 2, so the sums
+are gathers over neighbours that conserve momentum pairwise.
+"""
+import math
+
+from numba import njit, prange
+
+from .kernels import kernel_dw, kernel_w
+
+ARTIFICIAL_VISCOSITY = 0.5
+"""Monaghan's alpha for the artificial viscosity (dimensionless)."""
+
+
+@njit(cache=True, inline="always")
+def normal_gravity(g, zx, zy, zxx, zxy, zyy, vx, vy):
+    """Return ``(c**2, g_n)`` with g_n = c**2 max(g + v^T H v, 0) (eq. 13 and section 2)."""
+    c2 = 1.0 / (1.0 + zx * zx + zy * zy)
+    centripetal = zxx * vx * vx + 2.0 * zxy * vx * vy + zyy * vy * vy
+    return c2, c2 * max(g + centripetal, 0.0)
+
+
+@njit(cache=True, inline="always")
+def slope_gravity(g_n, zx, zy):
+    """Horizontal acceleration of gravity along the basal surface, -g_n grad Z (eq. 11, b_i)."""
+    return -g_n * zx, -g_n * zy
+
+
+@njit(cache=True, inline="always")
+def pressure_coefficient(c2, g_n):
+    """p / h**2 per unit density, with p = c**2 g_n h**2 / 2 (the paper's p = b_3 h**2 / 2)."""
+    return 0.5 * c2 * g_n
+
+
+@njit(cache=True, inline="always")
+def wave_speed(c2, g_n, h):
+    """Horizontal long-wave speed sqrt(c**2 g_n h), the speed used by the CFL limit."""
+    return math.sqrt(c2 * g_n * h)
+
+
+@njit(cache=True, inline="always")
+def pressure_pair(p_i, p_j, v_j, dwx, dwy):
+    """Pressure-gradient term of the SPH momentum equation (form after eq. 50).
+
+    Contribution of J to -grad(p)/h at I: -V_J (p_I/h_I**2 + p_J/h_J**2) grad W_IJ.
+    """
+    s = -v_j * (p_i + p_j)
+    return s * dwx, s * dwy
+
+
+@njit(cache=True, inline="always")
+def artificial_viscosity_pair(vxij, vyij, xij, yij, r2, ell, c_mean, h_mean, v_j, dwx, dwy):
+    """Monaghan's artificial viscosity for shocks, written for depth as density.
+
+    Acts only on approaching pairs: Pi_IJ = -alpha c_IJ mu_IJ / h_IJ with
+    mu_IJ = l v_IJ . x_IJ / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ.
+    """
+    vr = vxij * xij + vyij * yij
+    if vr >= 0.0:
+        return 0.0, 0.0
+    mu = ell * vr / (r2 + 0.01 * ell * ell)
+    s = v_j * ARTIFICIAL_VISCOSITY * c_mean * mu / h_mean
+    return s * dwx, s * dwy
+
+
+@njit(cache=True, inline="always")
+def stress_pair(sxx_i, sxy_i, syy_i, sxx_j, sxy_j, syy_j, h_i, h_j, v_j, rho, dwx, dwy):
+    """Depth-averaged deviatoric stress term (1/(rho h)) div(h sigma*) (eq. 11, SPH form after 50).
+
+    Contribution of J: (V_J / rho) (sigma_I/h_I + sigma_J/h_J) . grad W_IJ.
+    """
+    axx = sxx_i / h_i + sxx_j / h_j
+    axy = sxy_i / h_i + sxy_j / h_j
+    ayy = syy_i / h_i + syy_j / h_j
+    s = v_j / rho
+    return s * (axx * dwx + axy * dwy), s * (axy * dwx + ayy * dwy)
+
+
+@njit(cache=True, inline="always")
+def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j):
+    """Return ``(r, W_IJ, dW/dr_IJ)`` of the symmetrised kernel for one pair."""
+    dx = x_i - x_j
+    dy = y_i - y_j
+    r = math.sqrt(dx * dx + dy * dy)
+    w = 0.5 * (kernel_w(r, ell_i) + kernel_w(r, ell_j))
+    dw = 0.5 * (kernel_dw(r, ell_i) + kernel_dw(r, ell_j))
+    return r, w, dw
+
+
+@njit(cache=True, parallel=True)
+def depth_by_summation(n_real, x, y, volume, ell, h, cell_of, order, cell_start, n_cols, n_rows):
+    """Depth by SPH summation, h_I = sum_J V_J W_IJ (the paper's form after eq. 50).
+
+    Gathers over real and ghost particles; writes ``h[:n_real]``.
+    """
+    for i in prange(n_real):
+        c = cell_of[i]
+        if c < 0:
+            continue
+        ci = c % n_cols
+        cj = c // n_cols
+        acc = 0.0
+        for row in range(max(cj - 1, 0), min(cj + 2, n_rows)):
+            for col in range(max(ci - 1, 0), min(ci + 2, n_cols)):
+                cell = row * n_cols + col
+                for k in range(cell_start[cell], cell_start[cell + 1]):
+                    j = order[k]
+                    _, w, _ = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
+                    acc += volume[j] * w
+        h[i] = acc
+
+
+@njit(cache=True, parallel=True)
+def velocity_gradient(n_real, x, y, vx, vy, volume, h, ell, cell_of, order, cell_start,
+                      n_cols, n_rows, dudx, dudy, dvdx, dvdy):
+    """SPH velocity gradient, grad v_I = sum_J (V_J/h_J)(v_J - v_I) (x) grad W_IJ (eq. 24)."""
+    for i in prange(n_real):
+        c = cell_of[i]
+        if c < 0:
+            continue
+        ci = c % n_cols
+        cj = c // n_cols
+        a = 0.0
+        b = 0.0
+        e = 0.0
+        f = 0.0
+        for row in range(max(cj - 1, 0), min(cj + 2, n_rows)):
+            for col in range(max(ci - 1, 0), min(ci + 2, n_cols)):
+                cell = row * n_cols + col
+                for k in range(cell_start[cell], cell_start[cell + 1]):
+                    j = order[k]
+                    r, _, dw = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
+                    if r <= 0.0:
+                        continue
+                    s = volume[j] / h[j] * dw / r
+                    gx = s * (x[i] - x[j])
+                    gy = s * (y[i] - y[j])
+                    du = vx[j] - vx[i]
+                    dv = vy[j] - vy[i]
+                    a += du * gx
+                    b += du * gy
+                    e += dv * gx
+                    f += dv * gy
+        dudx[i] = a
+        dudy[i] = b
+        dvdx[i] = e
+        dvdy[i] = f
+
+
+@njit(cache=True, inline="always")
+def bingham_depth_averaged_stress(dudx, dudy, dvdx, dvdy, yield_stress, viscosity, rate_floor):
+    """Depth-averaged deviatoric stress of a Bingham fluid (eq. 22), and its viscosity.
+
+    sigma* = (tau_y / sqrt(I_2D) + 2 mu) d with d the in-plane rate of deformation (eq. 24)
+    and d_33 = -(d_11 + d_22) (incompressible column). sqrt(I_2D) is floored at
+    ``rate_floor`` so the yield part stays a bounded (regularised) viscosity.
+    Returns ``(sxx, sxy, syy, mu_eff)`` with sigma* = 2 mu_eff d.
+    """
+    dxx = dudx
+    dyy = dvdy
+    dxy = 0.5 * (dudy + dvdx)
+    dzz = -(dxx + dyy)
+    i2 = 0.5 * (dxx * dxx + dyy * dyy + dzz * dzz) + dxy * dxy
+    mu_eff = viscosity + 0.5 * yield_stress / max(math.sqrt(i2), rate_floor)
+    return 2.0 * mu_eff * dxx, 2.0 * mu_eff * dxy, 2.0 * mu_eff * dyy, mu_eff
+
+
+@njit(cache=True, inline="always")
+def pore_pressure_decay(p1, b_fact, hw, dt):
+    """Basal excess pore pressure after dt of dissipation, dP1/dt = -(B_fact/h_w**2) P1.
+
+    Eqs. (19) and (51) with B_fact = pi**2 c_v / 4, integrated exactly over the step.
+    B_fact = 0 is undrained; a dry layer (h_w = 0) carries no pore pressure.
+    """
+    if hw <= 0.0:
+        return 0.0
+    return p1 * math.exp(-b_fact * dt / (hw * hw))
