@@ -18,10 +18,13 @@ from .sph.integrator import advance, evaluate_rates
 
 GRAVITY = 9.81
 CFL_NUMBER = 0.3
-MAX_SMOOTHING_GROWTH = 3.0
+MAX_SMOOTHING_GROWTH = 20.0
 """Smoothing lengths may grow to this many times their initial value in thinning flow."""
-SMOOTHING_EXPONENT = 0.5
-"""ell ~ (V/h)**exponent: 0.5 keeps the neighbour count of a 2D lattice as it thins."""
+SMOOTHING_EXPONENT = 1.0
+"""ell ~ (V/h)**exponent. 1 keeps the kernel wider than the particle spacing along the
+direction of stretching when a flow thins in one direction only (a channel, a front);
+0.5 would only keep the neighbour count of isotropic thinning, and fronts in channels
+then lose their neighbours and lag (measured: 29 % short on the dry dam break)."""
 STEPS_PER_CALL = 100
 
 

@@ -25,7 +25,7 @@ from ..particles import (
 from ..rheology import BINGHAM, FRICTIONAL, basal_resistance
 from ..terrain import sample_terrain
 from .boundaries import MIRROR_X, MIRROR_Y, apply_boundaries, make_ghosts
-from .neighbours import bin_particles
+from .neighbours import bin_particles, pair_window
 from .rates import (
     artificial_viscosity_pair, bingham_depth_averaged_stress, depth_by_summation,
     normal_gravity, pair_kernel, pore_pressure_decay, pressure_coefficient, pressure_pair,
@@ -96,21 +96,20 @@ def sync_ghosts(fields, n, n_total, source, mirror, rows):
 
 
 @njit(cache=True, parallel=True)
-def pair_forces(fields, status, n, cell_of, order, cell_start, n_cols, n_rows, with_stress, rho):
+def pair_forces(fields, status, n, cell_of, order, cell_start, grid, cell_ell, with_stress, rho):
     """Add the pair terms (pressure, artificial viscosity, stress) to the accelerations."""
+    grid_cols = int(grid[3])
     for i in prange(n):
-        c = cell_of[i]
-        if c < 0:
+        if cell_of[i] < 0:
             continue
-        ci = c % n_cols
-        cj = c // n_cols
         xi = fields[X, i]
         yi = fields[Y, i]
+        row_lo, row_hi, col_lo, col_hi = pair_window(xi, yi, fields[ELL, i], grid, cell_ell)
         ax = 0.0
         ay = 0.0
-        for row in range(max(cj - 1, 0), min(cj + 2, n_rows)):
-            for col in range(max(ci - 1, 0), min(ci + 2, n_cols)):
-                cell = row * n_cols + col
+        for row in range(row_lo, row_hi + 1):
+            for col in range(col_lo, col_hi + 1):
+                cell = row * grid_cols + col
                 for k in range(cell_start[cell], cell_start[cell + 1]):
                     j = order[k]
                     r, _, dw = pair_kernel(xi, yi, fields[X, j], fields[Y, j],
@@ -167,31 +166,32 @@ def stable_time_step(fields, status, n, physics, with_stress):
 def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, surfaces,
                    geometry, physics, law, rheo_kind, rheo):
     """All rates at the current positions; returns the next stable time step."""
+    ell_min = np.inf
     ell_max = 0.0
     for i in range(n):
         if status[i] != REMOVED:
+            ell_min = min(ell_min, fields[ELL, i])
             ell_max = max(ell_max, fields[ELL, i])
     if ell_max == 0.0:
         return np.inf
-    reach = 2.0 * ell_max
-    n_ghosts = make_ghosts(fields, status, n, kind, geometry, reach, source, mirror)
+    n_ghosts = make_ghosts(fields, status, n, kind, geometry, 2.0 * ell_max, source, mirror)
     n_total = n + n_ghosts
-    _, _, n_cols, n_rows, cell_start = bin_particles(
-        fields[X], fields[Y], n_total, status < REMOVED, reach, cell_of, order
+    grid, cell_start, cell_ell = bin_particles(
+        fields[X], fields[Y], fields[ELL], n_total, status < REMOVED, 2.0 * ell_min,
+        cell_of, order,
     )
     depth_by_summation(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
-                       cell_of, order, cell_start, n_cols, n_rows)
+                       cell_of, order, cell_start, grid, cell_ell)
     terrain_terms(fields, status, n, surfaces, geometry, physics)
     sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
     with_stress = rheo_kind == BINGHAM
     if with_stress:
         velocity_gradient(n, fields[X], fields[Y], fields[VX], fields[VY], fields[VOL],
-                          fields[H], fields[ELL], cell_of, order, cell_start, n_cols, n_rows,
+                          fields[H], fields[ELL], cell_of, order, cell_start, grid, cell_ell,
                           fields[DUDX], fields[DUDY], fields[DVDX], fields[DVDY])
         bingham_stresses(fields, status, n, rheo)
         sync_ghosts(fields, n, n_total, source, mirror, (SXX, SXY, SYY))
-    pair_forces(fields, status, n, cell_of, order, cell_start, n_cols, n_rows,
-                with_stress, physics[RHO])
+    pair_forces(fields, status, n, cell_of, order, cell_start, grid, cell_ell, with_stress, physics[RHO])
     dt = stable_time_step(fields, status, n, physics, with_stress)
     update_smoothing_lengths(fields, status, n, law)
     return dt

@@ -4,18 +4,23 @@ Particles are binned into square cells of side ``cell_size`` (at least the large
 radius) over the bounding box of the live particles only, so the cost follows the flow and
 not the raster. ``order`` lists particle indices cell by cell; the particles of cell ``c``
 are ``order[cell_start[c]:cell_start[c + 1]]``. A particle's neighbours all lie in the 3 x 3
-block of cells around its own. The binning is serial and deterministic, so the neighbour
+block of cells around its own when cells are as wide as its support; with variable
+smoothing lengths a particle searches the window of cells that its pairs' supports
+overlap (:func:`pair_window`). The binning is serial and deterministic, so the neighbour
 order (and every floating-point sum over it) does not depend on the number of threads.
 """
+import math
+
 import numpy as np
 from numba import njit
 
 
 @njit(cache=True)
-def bin_particles(x, y, n, live, cell_size, cell_of, order):
+def bin_particles(x, y, ell, n, live, cell_size, cell_of, order):
     """Sort the first ``n`` particles (those with ``live`` true) into cells.
 
-    Returns ``(x_min, y_min, n_cols, n_rows, cell_start)``; ``cell_of[i]`` is set to the cell
+    Returns ``(grid, cell_start, cell_ell)`` with ``grid = [x_min, y_min, cell_size, n_cols,
+    n_rows]`` and ``cell_ell`` the largest smoothing length in each cell; ``cell_of[i]`` is set to the cell
     of particle ``i`` (-1 for dead ones) and ``order`` to the particle indices by cell.
     """
     x_min = np.inf
@@ -29,15 +34,18 @@ def bin_particles(x, y, n, live, cell_size, cell_of, order):
             y_min = min(y_min, y[i])
             y_max = max(y_max, y[i])
     if x_min > x_max:
-        return 0.0, 0.0, 1, 1, np.zeros(2, dtype=np.int64)
+        return (np.array([0.0, 0.0, cell_size, 1.0, 1.0]), np.zeros(2, dtype=np.int64),
+                np.zeros(1))
     n_cols = int((x_max - x_min) / cell_size) + 1
     n_rows = int((y_max - y_min) / cell_size) + 1
     cell_start = np.zeros(n_cols * n_rows + 1, dtype=np.int64)
+    cell_ell = np.zeros(n_cols * n_rows)
     for i in range(n):
         if live[i]:
             c = int((y[i] - y_min) / cell_size) * n_cols + int((x[i] - x_min) / cell_size)
             cell_of[i] = c
             cell_start[c + 1] += 1
+            cell_ell[c] = max(cell_ell[c], ell[i])
         else:
             cell_of[i] = -1
     for c in range(n_cols * n_rows):
@@ -48,4 +56,39 @@ def bin_particles(x, y, n, live, cell_size, cell_of, order):
         if c >= 0:
             order[fill[c]] = i
             fill[c] += 1
-    return x_min, y_min, n_cols, n_rows, cell_start
+    return np.array([x_min, y_min, cell_size, n_cols, n_rows]), cell_start, cell_ell
+
+
+@njit(cache=True, inline="always")
+def search_window(x, y, radius, grid):
+    """Rows and columns ``(row_lo, row_hi, col_lo, col_hi)`` of the cells within ``radius``."""
+    size = grid[2]
+    n_cols = int(grid[3])
+    n_rows = int(grid[4])
+    col_lo = max(int(math.floor((x - radius - grid[0]) / size)), 0)
+    col_hi = min(int(math.floor((x + radius - grid[0]) / size)), n_cols - 1)
+    row_lo = max(int(math.floor((y - radius - grid[1]) / size)), 0)
+    row_hi = min(int(math.floor((y + radius - grid[1]) / size)), n_rows - 1)
+    return row_lo, row_hi, col_lo, col_hi
+
+
+@njit(cache=True, inline="always")
+def pair_window(x, y, ell, grid, cell_ell):
+    """Search window for every pair of a particle whose support, or its partner's, covers it.
+
+    Starts from the particle's own support and widens it to twice the largest smoothing
+    length found in the window until that no longer grows (smoothing lengths vary smoothly,
+    so a partner with a wider support lies near cells that show it).
+    """
+    radius = 2.0 * ell
+    n_cols = int(grid[3])
+    for _ in range(4):
+        row_lo, row_hi, col_lo, col_hi = search_window(x, y, radius, grid)
+        widest = 0.0
+        for row in range(row_lo, row_hi + 1):
+            for col in range(col_lo, col_hi + 1):
+                widest = max(widest, cell_ell[row * n_cols + col])
+        if 2.0 * widest <= radius:
+            break
+        radius = 2.0 * widest
+    return search_window(x, y, radius, grid)

@@ -14,6 +14,7 @@ import math
 from numba import njit, prange
 
 from .kernels import kernel_dw, kernel_w
+from .neighbours import pair_window
 
 ARTIFICIAL_VISCOSITY = 0.5
 """Monaghan's alpha for the artificial viscosity (dimensionless)."""
@@ -85,7 +86,7 @@ def stress_pair(sxx_i, sxy_i, syy_i, sxx_j, sxy_j, syy_j, h_i, h_j, v_j, rho, dw
 
 @njit(cache=True, inline="always")
 def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j):
-    """Return ``(r, W_IJ, dW/dr_IJ)`` of the symmetrised kernel for one pair."""
+    """Return ``(r, W_IJ, dW/dr_IJ)`` of the symmetric kernel for one pair."""
     dx = x_i - x_j
     dy = y_i - y_j
     r = math.sqrt(dx * dx + dy * dy)
@@ -95,21 +96,20 @@ def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j):
 
 
 @njit(cache=True, parallel=True)
-def depth_by_summation(n_real, x, y, volume, ell, h, cell_of, order, cell_start, n_cols, n_rows):
+def depth_by_summation(n_real, x, y, volume, ell, h, cell_of, order, cell_start, grid, cell_ell):
     """Depth by SPH summation, h_I = sum_J V_J W_IJ (the paper's form after eq. 50).
 
     Gathers over real and ghost particles; writes ``h[:n_real]``.
     """
+    grid_cols = int(grid[3])
     for i in prange(n_real):
-        c = cell_of[i]
-        if c < 0:
+        if cell_of[i] < 0:
             continue
-        ci = c % n_cols
-        cj = c // n_cols
+        row_lo, row_hi, col_lo, col_hi = pair_window(x[i], y[i], ell[i], grid, cell_ell)
         acc = 0.0
-        for row in range(max(cj - 1, 0), min(cj + 2, n_rows)):
-            for col in range(max(ci - 1, 0), min(ci + 2, n_cols)):
-                cell = row * n_cols + col
+        for row in range(row_lo, row_hi + 1):
+            for col in range(col_lo, col_hi + 1):
+                cell = row * grid_cols + col
                 for k in range(cell_start[cell], cell_start[cell + 1]):
                     j = order[k]
                     _, w, _ = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
@@ -118,22 +118,21 @@ def depth_by_summation(n_real, x, y, volume, ell, h, cell_of, order, cell_start,
 
 
 @njit(cache=True, parallel=True)
-def velocity_gradient(n_real, x, y, vx, vy, volume, h, ell, cell_of, order, cell_start,
-                      n_cols, n_rows, dudx, dudy, dvdx, dvdy):
+def velocity_gradient(n_real, x, y, vx, vy, volume, h, ell, cell_of, order, cell_start, grid, cell_ell,
+                      dudx, dudy, dvdx, dvdy):
     """SPH velocity gradient, grad v_I = sum_J (V_J/h_J)(v_J - v_I) (x) grad W_IJ (eq. 24)."""
+    grid_cols = int(grid[3])
     for i in prange(n_real):
-        c = cell_of[i]
-        if c < 0:
+        if cell_of[i] < 0:
             continue
-        ci = c % n_cols
-        cj = c // n_cols
+        row_lo, row_hi, col_lo, col_hi = pair_window(x[i], y[i], ell[i], grid, cell_ell)
         a = 0.0
         b = 0.0
         e = 0.0
         f = 0.0
-        for row in range(max(cj - 1, 0), min(cj + 2, n_rows)):
-            for col in range(max(ci - 1, 0), min(ci + 2, n_cols)):
-                cell = row * n_cols + col
+        for row in range(row_lo, row_hi + 1):
+            for col in range(col_lo, col_hi + 1):
+                cell = row * grid_cols + col
                 for k in range(cell_start[cell], cell_start[cell + 1]):
                     j = order[k]
                     r, _, dw = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
