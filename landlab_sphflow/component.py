@@ -31,6 +31,18 @@ _OUTPUTS = {
     ),
 }
 
+_KEYWORDS = (
+    "source_mask",
+    "source_thickness",
+    "rheology",
+    "density",
+    "fluid_density",
+    "particle_spacing",
+    "max_duration",
+    "depth_threshold",
+    "progress",
+)
+
 
 class SPHRunout(Component):
     """Runout of a flow-like landslide by depth-integrated, coupled SPH.
@@ -142,7 +154,13 @@ class SPHRunout(Component):
         max_duration=600.0,
         depth_threshold=0.05,
         progress=False,
+        **kwargs,
     ):
+        if kwargs:
+            raise ValueError(
+                f"SPHRunout got unknown keyword argument(s): {', '.join(sorted(kwargs))}; "
+                f"valid keywords are: {', '.join(_KEYWORDS)}"
+            )
         if not isinstance(grid, RasterModelGrid):
             raise ValueError(
                 f"SPHRunout needs a RasterModelGrid, got {type(grid).__name__}"
