@@ -287,7 +287,7 @@ class SPHRunout(Component):
             dt = _positive("dt", dt)
             t_end = sim.time + dt
             sim.run(t_end)
-            sim.time = t_end  # an empty or resting domain still advances its clock
+            sim.rest_until(t_end)
             self._finished = False
         self._write_fields()
 

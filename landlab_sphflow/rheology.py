@@ -98,6 +98,10 @@ class Bingham:
     closure : {"cubic", "quadratic"}
         Basal shear from the exact root of P3 (eq. 21) or from the paper's best
         uniform quadratic approximation P2.
+    in_plane_stress : bool
+        Include the depth-averaged deviatoric stress of eq. (22) in the momentum
+        equation (its yield part regularised); ``False`` keeps only the basal shear, the
+        two forces behind the paper's deposit profile, eq. (52).
 
     Examples
     --------
@@ -113,6 +117,7 @@ class Bingham:
     yield_stress: float
     viscosity: float
     closure: str = "cubic"
+    in_plane_stress: bool = True
 
     def __post_init__(self):
         _check("yield_stress", self.yield_stress, low=0.0)
@@ -125,7 +130,8 @@ class Bingham:
     def engine_parameters(self):
         quadratic = 1.0 if self.closure == "quadratic" else 0.0
         return BINGHAM, np.array(
-            [self.yield_stress, self.viscosity, quadratic, 0.0], dtype=np.float64
+            [self.yield_stress, self.viscosity, quadratic, float(self.in_plane_stress)],
+            dtype=np.float64,
         )
 
 

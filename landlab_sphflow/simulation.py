@@ -118,6 +118,21 @@ class Simulation:
         self.wall_time += time.perf_counter() - start
         return taken
 
+    def rest_until(self, t_end):
+        """Advance the clock of a mass at rest (or of an empty domain) to ``t_end``.
+
+        Nothing moves, so the only change is the pore pressure, which keeps dissipating:
+        it is decayed exactly over the interval (eq. 19).
+        """
+        if t_end <= self.time:
+            return
+        if isinstance(self.rheology, Frictional) and self.state.n > 0:
+            s = self.state
+            hw = self.rheology.hw_rel * s.row(H)
+            rate = np.divide(self.rheology.b_fact, hw * hw, out=np.zeros_like(hw), where=hw > 0)
+            s.row(P1)[:] *= np.exp(-rate * (t_end - self.time))
+        self.time = t_end
+
     def volume_balance(self, finished=False):
         """The ledger now; with ``finished`` every particle left counts as deposited."""
         s = self.state

@@ -36,7 +36,7 @@ from .rates import (
 G, RHO, RHO_W, CFL, THRESHOLD = range(5)
 # smoothing-length law ell = ell0 * (area / (V / h))**(-alpha / 2) clipped to [min, max]
 ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX = range(5)
-BINGHAM_RATE_FLOOR_FACTOR = 10.0
+BINGHAM_RATE_FLOOR_FACTOR = 1.0
 """The yield part of the Bingham in-plane viscosity is capped at this many times mu."""
 
 
@@ -184,7 +184,7 @@ def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, surf
                        cell_of, order, cell_start, grid, cell_ell)
     terrain_terms(fields, status, n, surfaces, geometry, physics)
     sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
-    with_stress = rheo_kind == BINGHAM
+    with_stress = rheo_kind == BINGHAM and rheo[3] > 0.5
     if with_stress:
         velocity_gradient(n, fields[X], fields[Y], fields[VX], fields[VY], fields[VOL],
                           fields[H], fields[ELL], cell_of, order, cell_start, grid, cell_ell,
