@@ -40,6 +40,7 @@ _KEYWORDS = (
     "particle_spacing",
     "max_duration",
     "depth_threshold",
+    "rest_speed",
     "progress",
 )
 
@@ -79,6 +80,11 @@ class SPHRunout(Component):
         A whole-event run stops at this simulated time (s) if the mass is still moving.
     depth_threshold : float, optional
         Flow depth (m) above which a node counts as reached (arrival, peaks).
+    rest_speed : float, optional
+        A whole-event run ends once no particle is faster than this (m/s); the mass is
+        then put at rest. Masses below their yield state stop exactly (speed 0) without
+        it; it ends the slow creep of deposits near their critical state (a Bingham slump
+        approaches eq. 52's profile only asymptotically).
     progress : bool, optional
         Show a progress bar (simulated time) during whole-event runs.
 
@@ -153,6 +159,7 @@ class SPHRunout(Component):
         particle_spacing=None,
         max_duration=600.0,
         depth_threshold=0.05,
+        rest_speed=1e-3,
         progress=False,
         **kwargs,
     ):
@@ -182,6 +189,7 @@ class SPHRunout(Component):
         spacing = _positive("particle_spacing", spacing)
         self._max_duration = _positive("max_duration", max_duration)
         depth_threshold = _positive("depth_threshold", depth_threshold)
+        rest_speed = _positive("rest_speed", rest_speed, allow_zero=True)
         self._progress = bool(progress)
 
         kind = _node_kinds(grid)
@@ -212,7 +220,7 @@ class SPHRunout(Component):
         x, y, volume = seed_lattice(nodes, thickness[nodes], x0, y0, grid.dx, grid.dy,
                                     shape[0], shape[1], spacing)
         self._sim = Simulation(terrain, x, y, volume, spacing, rheology, density,
-                               fluid_density, depth_threshold)
+                               fluid_density, depth_threshold, rest_speed)
         self._rheology = rheology
         self._finished = False
         self.initialize_output_fields()
@@ -269,8 +277,10 @@ class SPHRunout(Component):
     def run_one_step(self, dt=None):
         """Run the whole event (``dt=None``) or advance by ``dt`` seconds.
 
-        A whole-event run stops when every particle is at rest or at ``max_duration``;
-        the event then counts as ended and all remaining mass as deposit. Peaks and
+        A whole-event run stops when every particle is at rest (or slower than
+        ``rest_speed``) or at ``max_duration``; the event then counts as ended and all
+        remaining mass as deposit. With ``dt`` the mass is stepped to the end of the
+        interval even when at rest (its pore pressure keeps dissipating). Peaks and
         arrival times keep accumulating over successive calls.
         """
         sim = self._sim
@@ -286,8 +296,7 @@ class SPHRunout(Component):
         else:
             dt = _positive("dt", dt)
             t_end = sim.time + dt
-            sim.run(t_end)
-            sim.rest_until(t_end)
+            sim.run(t_end, stop_at_rest=False)
             self._finished = False
         self._write_fields()
 

@@ -44,16 +44,19 @@ class Simulation:
         Mixture and pore-fluid densities (kg/m**3).
     depth_threshold : float
         Depth above which a node counts as reached (m).
+    rest_speed : float
+        An event ends once no particle is faster than this (m/s).
     """
 
     def __init__(self, terrain, x, y, volume, spacing, rheology, density, fluid_density,
-                 depth_threshold):
+                 depth_threshold, rest_speed=1e-3):
         self.terrain = terrain
         self.rheology = rheology
         ell0 = SMOOTHING_RATIO * spacing
         self.state = ParticleState(x, y, volume, np.full(len(x), ell0))
         self.physics = np.array(
-            [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold], dtype=np.float64
+            [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold, rest_speed],
+            dtype=np.float64,
         )
         self.law = np.array(
             [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0]
@@ -90,13 +93,20 @@ class Simulation:
             t.kind, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind, self.rheo,
         )
 
-    def run(self, t_end, progress=None, max_steps=None):
-        """Advance to ``t_end`` (s) or until the whole mass rests; returns steps taken."""
+    def run(self, t_end, progress=None, max_steps=None, stop_at_rest=True):
+        """Advance to ``t_end`` (s); returns the steps taken.
+
+        With ``stop_at_rest`` (a whole event) it stops earlier once the mass is at rest.
+        Otherwise the clock always reaches ``t_end``: a mass at rest is stepped on, so its
+        pore pressure keeps dissipating and the friction clamp keeps it in place.
+        """
         s = self.state
         t = self.terrain
         start = time.perf_counter()
         taken = 0
-        while self.time < t_end and not (self.at_rest and self.n_steps > 0) and s.n > 0:
+        while self.time < t_end and s.n > 0 and math.isfinite(self._dt):
+            if stop_at_rest and self.at_rest and self.n_steps > 0:
+                break
             chunk = STEPS_PER_CALL if max_steps is None else min(STEPS_PER_CALL, max_steps - taken)
             if chunk <= 0:
                 break
@@ -106,32 +116,17 @@ class Simulation:
                 t.kind, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind,
                 self.rheo, self.time, t_end, self._dt, chunk, self._scratch_volume,
                 self._scratch_momentum, self.peak_depth, self.peak_speed, self.peak_flux,
-                self.arrival,
+                self.arrival, stop_at_rest,
             )
             self.n_steps += steps
             taken += steps
             self.outflow += outflow
             if progress is not None:
                 progress(self.time - t_before)
-            if not math.isfinite(self._dt):
-                break
+        if not stop_at_rest and (s.n == 0 or not math.isfinite(self._dt)):
+            self.time = max(self.time, t_end)  # nothing left to step: the clock still runs
         self.wall_time += time.perf_counter() - start
         return taken
-
-    def rest_until(self, t_end):
-        """Advance the clock of a mass at rest (or of an empty domain) to ``t_end``.
-
-        Nothing moves, so the only change is the pore pressure, which keeps dissipating:
-        it is decayed exactly over the interval (eq. 19).
-        """
-        if t_end <= self.time:
-            return
-        if isinstance(self.rheology, Frictional) and self.state.n > 0:
-            s = self.state
-            hw = self.rheology.hw_rel * s.row(H)
-            rate = np.divide(self.rheology.b_fact, hw * hw, out=np.zeros_like(hw), where=hw > 0)
-            s.row(P1)[:] *= np.exp(-rate * (t_end - self.time))
-        self.time = t_end
 
     def volume_balance(self, finished=False):
         """The ledger now; with ``finished`` every particle left counts as deposited."""

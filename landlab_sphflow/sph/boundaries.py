@@ -67,6 +67,20 @@ def _nearer(position, a, b):
 
 
 @njit(cache=True, inline="always")
+def _image(position, face, gap):
+    """Mirror of ``position`` across the wall at ``face``, at least ``gap`` away from it.
+
+    The kernel gradient vanishes at zero distance, so a plain mirror would stop pushing a
+    particle that gets within a quarter smoothing length of the wall and it would stick
+    there; keeping the image at least half a smoothing length away keeps the push.
+    """
+    image = 2.0 * face - position
+    if abs(image - position) < gap:
+        image = position + math.copysign(gap, image - position)
+    return image
+
+
+@njit(cache=True, inline="always")
 def _add_ghost(fields, status, source, mirror, slot, i, x, y, flags):
     fields[X, slot] = x
     fields[Y, slot] = y
@@ -104,17 +118,17 @@ def make_ghosts(fields, status, n, kind, geometry, reach, source, mirror):
                      _wall_face(kind, geometry, row, col, 1, 0, reach, y))
         if slot + 3 > capacity:
             return -1
+        gap = 0.5 * fields[ELL, i]
+        gx = _image(x, fx, gap)
+        gy = _image(y, fy, gap)
         if not math.isnan(fx):
-            _add_ghost(fields, status, source, mirror, slot, i, 2.0 * fx - x, y, MIRROR_X)
+            _add_ghost(fields, status, source, mirror, slot, i, gx, y, MIRROR_X)
             slot += 1
         if not math.isnan(fy):
-            _add_ghost(fields, status, source, mirror, slot, i, x, 2.0 * fy - y, MIRROR_Y)
+            _add_ghost(fields, status, source, mirror, slot, i, x, gy, MIRROR_Y)
             slot += 1
         if not (math.isnan(fx) or math.isnan(fy)):
-            _add_ghost(
-                fields, status, source, mirror, slot, i, 2.0 * fx - x, 2.0 * fy - y,
-                MIRROR_X | MIRROR_Y,
-            )
+            _add_ghost(fields, status, source, mirror, slot, i, gx, gy, MIRROR_X | MIRROR_Y)
             slot += 1
     return slot - n
 

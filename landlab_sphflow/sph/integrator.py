@@ -33,7 +33,7 @@ from .rates import (
 )
 
 # physics: array of scalars passed to the engine
-G, RHO, RHO_W, CFL, THRESHOLD = range(5)
+G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED = range(6)
 # smoothing-length law ell = ell0 * (area / (V / h))**(-alpha / 2) clipped to [min, max]
 ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX = range(5)
 BINGHAM_RATE_FLOOR_FACTOR = 1.0
@@ -235,27 +235,38 @@ def drift(fields, status, n, dt, rheo_kind, rheo):
 
 @njit(cache=True)
 def update_status(fields, status, n):
-    """Mark particles with zero velocity as resting; True if every live particle rests."""
-    all_rest = True
+    """Mark particles with zero velocity as resting; returns the largest speed left."""
+    fastest = 0.0
     for i in range(n):
         if status[i] == REMOVED:
             continue
-        if fields[VX, i] == 0.0 and fields[VY, i] == 0.0:
+        speed = math.hypot(fields[VX, i], fields[VY, i])
+        status[i] = RESTING if speed == 0.0 else FLOWING
+        fastest = max(fastest, speed)
+    return fastest
+
+
+@njit(cache=True)
+def freeze(fields, status, n):
+    """End of an event: every particle left is put at rest."""
+    for i in range(n):
+        if status[i] != REMOVED:
+            fields[VX, i] = 0.0
+            fields[VY, i] = 0.0
             status[i] = RESTING
-        else:
-            status[i] = FLOWING
-            all_rest = False
-    return all_rest
 
 
 @njit(cache=True)
 def advance(fields, status, n, cell_of, order, source, mirror, kind, surfaces, geometry,
             physics, law, rheo_kind, rheo, t, t_end, dt, max_steps, acc_volume, acc_momentum,
-            peak_depth, peak_speed, peak_flux, arrival):
-    """Step until ``t_end``, rest, ``max_steps`` steps or no particles are left.
+            peak_depth, peak_speed, peak_flux, arrival, stop_at_rest):
+    """Step until ``t_end``, ``max_steps`` steps or no particles are left.
 
-    Expects the rates of the current state to be evaluated (``dt`` is the stable step they
-    gave). Returns ``(t, dt, steps, outflow, at_rest)``.
+    With ``stop_at_rest`` the event also ends once no particle is faster than
+    ``physics[REST_SPEED]`` (the mass is then frozen at rest); otherwise a mass at rest keeps
+    being stepped, held exactly by the friction clamp. Expects the rates of the current state
+    to be evaluated (``dt`` is the stable step they gave). Returns
+    ``(t, dt, steps, outflow, at_rest)``, ``at_rest`` true when every particle rests.
     """
     outflow = 0.0
     steps = 0
@@ -270,9 +281,13 @@ def advance(fields, status, n, cell_of, order, source, mirror, kind, surfaces, g
         clamped_kick(fields, status, n, 0.5 * step, physics, rheo_kind, rheo)
         t += step
         steps += 1
-        at_rest = update_status(fields, status, n)
+        fastest = update_status(fields, status, n)
         observe(fields, status, n, kind, geometry, t, physics[THRESHOLD], acc_volume,
                 acc_momentum, peak_depth, peak_speed, peak_flux, arrival)
-        if at_rest or not np.isfinite(dt):
+        if stop_at_rest and fastest <= physics[REST_SPEED]:
+            freeze(fields, status, n)
+            fastest = 0.0
+        at_rest = fastest == 0.0
+        if (stop_at_rest and at_rest) or not np.isfinite(dt):
             break
     return t, dt, steps, outflow, at_rest
