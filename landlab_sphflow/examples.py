@@ -48,7 +48,7 @@ def _hill_weight(x):
 
 
 def _long_profile(x):
-    """Elevation drop from the crest along the axis: slope 35 degrees easing to 4 degrees.
+    """Elevation drop from the crest along the axis: slope 35 degrees easing to 3 degrees.
 
     The slope is tan(theta) = fan + (hill - fan) w(x), w the tanh step of
     :func:`_hill_weight`; its integral is closed-form.
@@ -77,7 +77,8 @@ def tuostolo_elevation(x, y):
     """Elevation (m) of the synthetic Tuostolo basin at horizontal positions ``(x, y)``.
 
     ``x`` is the distance downslope from the crest, ``y`` the distance across from the
-    basin's axis (the main gully). See :func:`tuostolo_basin`.
+    basin's axis (the main gully), before the shift that puts the lowest node at 20 m.
+    See :func:`tuostolo_basin`.
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
