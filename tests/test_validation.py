@@ -240,6 +240,11 @@ def test_positive_parameters(grid, name, bad):
     assert_rejected(grid, name, **valid(grid, **{name: bad}))
 
 
+@pytest.mark.parametrize("bad", [-1e-3, np.nan, np.inf])
+def test_rest_speed(grid, bad):
+    assert_rejected(grid, "rest_speed", **valid(grid, rest_speed=bad))
+
+
 @pytest.mark.parametrize("bad", ["frictional", {"tan_phi": 0.4}, 0.4, Frictional])
 def test_rheology_of_wrong_type(grid, bad):
     assert_rejected(grid, "rheology", **valid(grid, rheology=bad))
