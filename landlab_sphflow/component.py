@@ -289,6 +289,9 @@ class SPHRunout(Component):
             bar = self._progress_bar(t_end - sim.time)
             try:
                 sim.run(t_end, progress=None if bar is None else bar.update)
+                if bar is not None and sim.at_rest:
+                    bar.set_postfix_str(f"at rest at {sim.time:.1f} s")
+                    bar.update(bar.total - bar.n)
             finally:
                 if bar is not None:
                     bar.close()

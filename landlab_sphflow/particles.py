@@ -16,8 +16,8 @@ FLOWING = 0
 RESTING = 1
 REMOVED = 2
 
-GHOST_FACTOR = 3
-"""Columns reserved per real particle: itself and up to two mirror ghosts on average."""
+GHOST_FACTOR = 4
+"""Columns reserved per real particle: itself and its up to three mirror ghosts."""
 
 
 class ParticleState:

@@ -99,10 +99,9 @@ def make_ghosts(fields, status, n, kind, geometry, reach, source, mirror):
 
     A particle near one wall gets one ghost; near a concave corner (a wall along x and one
     along y) also the ghost mirrored across both. Returns the number of ghosts, which
-    occupy columns n, n + 1, ...; stops adding (and returns -1) when the arrays are full.
+    occupy columns n, n + 1, ... (the arrays hold three per particle).
     """
     n_rows, n_cols = kind.shape
-    capacity = fields.shape[1]
     slot = n
     for i in range(n):
         if status[i] == REMOVED:
@@ -116,8 +115,6 @@ def make_ghosts(fields, status, n, kind, geometry, reach, source, mirror):
                      _wall_face(kind, geometry, row, col, 0, 1, reach, x))
         fy = _nearer(y, _wall_face(kind, geometry, row, col, -1, 0, reach, y),
                      _wall_face(kind, geometry, row, col, 1, 0, reach, y))
-        if slot + 3 > capacity:
-            return -1
         gap = 0.5 * fields[ELL, i]
         gx = _image(x, fx, gap)
         gy = _image(y, fy, gap)

@@ -28,7 +28,8 @@ from .boundaries import MIRROR_X, MIRROR_Y, apply_boundaries, make_ghosts
 from .neighbours import bin_particles, pair_window
 from .rates import (
     artificial_viscosity_pair, bingham_depth_averaged_stress, depth_by_summation,
-    normal_gravity, pair_kernel, pore_pressure_decay, pressure_coefficient, pressure_pair,
+    normal_gravity, pair_kernel, pore_pressure_decay, pore_pressure_limit,
+    pressure_coefficient, pressure_pair,
     slope_gravity, stress_pair, velocity_gradient, wave_speed,
 )
 
@@ -64,6 +65,15 @@ def terrain_terms(fields, status, n, surfaces, geometry, physics):
         fields[PF, i] = pressure_coefficient(c2, g_n)
         fields[CS, i] = wave_speed(c2, g_n, fields[H, i])
         fields[AX, i], fields[AY, i] = slope_gravity(g_n, zx, zy)
+
+
+@njit(cache=True, parallel=True)
+def limit_pore_pressure(fields, status, n, physics, rheo):
+    """Cap each particle's basal pore pressure at liquefaction of its current column."""
+    for i in prange(n):
+        if status[i] != REMOVED:
+            fields[P1, i] = pore_pressure_limit(fields[P1, i], fields[GN, i], fields[H, i],
+                                                physics[RHO], physics[RHO_W], rheo[1])
 
 
 @njit(cache=True, parallel=True)
@@ -145,8 +155,12 @@ def pair_forces(fields, status, n, cell_of, order, cell_start, grid, cell_ell, w
 
 
 @njit(cache=True)
-def stable_time_step(fields, status, n, physics, with_stress):
-    """Largest stable step: CFL on wave + flow speed, force and viscous limits."""
+def stable_time_step(fields, status, n, physics, with_stress, cell):
+    """Largest stable step: CFL on wave + flow speed, force and viscous limits.
+
+    Particles also move at most half a grid cell per step, so walls one cell thick hold
+    even where smoothing lengths have grown beyond the cell size.
+    """
     dt = np.inf
     for i in range(n):
         if status[i] == REMOVED:
@@ -154,6 +168,8 @@ def stable_time_step(fields, status, n, physics, with_stress):
         ell = fields[ELL, i]
         speed = math.hypot(fields[VX, i], fields[VY, i])
         dt = min(dt, physics[CFL] * ell / (fields[CS, i] + speed + 1e-12))
+        if speed > 0.0:
+            dt = min(dt, 0.5 * cell / speed)
         accel = math.hypot(fields[AX, i], fields[AY, i])
         if accel > 0.0:
             dt = min(dt, 0.25 * math.sqrt(ell / accel))
@@ -183,6 +199,8 @@ def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, surf
     depth_by_summation(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
                        cell_of, order, cell_start, grid, cell_ell)
     terrain_terms(fields, status, n, surfaces, geometry, physics)
+    if rheo_kind == FRICTIONAL:
+        limit_pore_pressure(fields, status, n, physics, rheo)
     sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
     with_stress = rheo_kind == BINGHAM and rheo[3] > 0.5
     if with_stress:
@@ -192,7 +210,8 @@ def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, surf
         bingham_stresses(fields, status, n, rheo)
         sync_ghosts(fields, n, n_total, source, mirror, (SXX, SXY, SYY))
     pair_forces(fields, status, n, cell_of, order, cell_start, grid, cell_ell, with_stress, physics[RHO])
-    dt = stable_time_step(fields, status, n, physics, with_stress)
+    dt = stable_time_step(fields, status, n, physics, with_stress,
+                          min(geometry[2], geometry[3]))
     update_smoothing_lengths(fields, status, n, law)
     return dt
 

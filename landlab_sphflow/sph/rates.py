@@ -181,3 +181,13 @@ def pore_pressure_decay(p1, b_fact, hw, dt):
     if hw <= 0.0:
         return 0.0
     return p1 * math.exp(-b_fact * dt / (hw * hw))
+
+
+@njit(cache=True, inline="always")
+def pore_pressure_limit(p1, g_n, h, rho, rho_w, hw_rel):
+    """P1 capped at liquefaction, P1 <= rho g_n h - rho_w g_n h_w (sigma'_b >= 0, eq. 34).
+
+    P1 is carried by each particle as a pressure; when its column thins the overburden
+    drops, and an excess pore pressure above the total stress cannot be sustained.
+    """
+    return min(p1, max(g_n * h * (rho - rho_w * hw_rel), 0.0))
