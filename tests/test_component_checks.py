@@ -71,7 +71,11 @@ def test_info_has_exactly_the_required_attrs(name):
 
 @pytest.mark.parametrize("name", sorted(SPHRunout._info))
 def test_info_valid_dtype(name):
-    np.dtype(SPHRunout._info[name]["dtype"])  # raises TypeError if not a dtype
+    dtype = SPHRunout._info[name]["dtype"]
+    try:
+        np.dtype(dtype)
+    except TypeError:
+        pytest.fail(f"{name}: {dtype!r} is not a numpy dtype")
 
 
 @pytest.mark.parametrize("name", sorted(SPHRunout._info))

@@ -122,7 +122,11 @@ def test_nodata_holes_closed_by_landlab_are_fine():
     z = grid.at_node["topographic__elevation"]
     z[grid.core_nodes[-3:]] = -9999.0
     grid.set_nodata_nodes_to_closed(z, -9999.0)
-    SPHRunout(grid, **valid(grid)).run_one_step(dt=0.5)
+    sph = SPHRunout(grid, **valid(grid))
+    sph.run_one_step(dt=0.5)
+    assert sph.elapsed_time == pytest.approx(0.5)
+    assert np.isfinite(grid.at_node["runout__flow_depth"]).all()
+    assert grid.at_node["runout__peak_flow_depth"].max() > 0.0
 
 
 def test_missing_elevation():
