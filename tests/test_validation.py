@@ -61,15 +61,25 @@ def assert_rejected(grid, words, *args, errors=(ValueError, FieldError), **kwarg
     return message
 
 
+@pytest.fixture(scope="module")
+def earlier_outputs():
+    """Output fields (name, values, units) of a short run on the test grid."""
+    grid = make_grid()
+    sph = SPHRunout(grid, source_mask=source_of(grid), source_thickness=1.0,
+                    particle_spacing=1.0)
+    sph.run_one_step(dt=0.5)
+    assert grid.at_node["runout__flow_depth"].max() > 0.0
+    return [(name, grid.at_node[name].copy(), grid.field_units(name, at="node"))
+            for name in grid.at_node if name.startswith("runout__")]
+
+
 @pytest.fixture(params=["fresh", "used"])
-def grid(request):
+def grid(request, earlier_outputs):
     """A grid without outputs, or one that already holds the outputs of an earlier run."""
     grid = make_grid()
     if request.param == "used":
-        sph = SPHRunout(grid, source_mask=source_of(grid), source_thickness=1.0,
-                        particle_spacing=1.0)
-        sph.run_one_step(dt=0.5)
-        assert grid.at_node["runout__flow_depth"].max() > 0.0
+        for name, values, units in earlier_outputs:
+            grid.add_field(name, values.copy(), at="node", units=units)
     return grid
 
 
