@@ -14,7 +14,7 @@ pytestmark = pytest.mark.skipif(
 
 
 def bumpy_slope():
-    """A 25 degree slope with bumps onto a floor, walls on all four edges."""
+    """A 25 degree slope with bumps onto a floor, walls on all four edges; a source by a wall."""
     grid = RasterModelGrid((20, 36), xy_spacing=2.0)
     x, y = grid.x_of_node, grid.y_of_node
     z = np.maximum(45.0 - x, 0.0) * np.tan(np.radians(25.0))
@@ -23,8 +23,8 @@ def bumpy_slope():
     z += 0.3 * np.sin(0.7 * x) * np.cos(0.5 * y)
     grid.add_field("topographic__elevation", z, at="node")
     grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
-    source = (x >= 6.0) & (x <= 20.0) & (y >= 12.0) & (y <= 26.0)
-    thickness = 1.5 + 0.1 * (y - 12.0)
+    source = (x >= 6.0) & (x <= 20.0) & (y >= 22.0) & (y <= 34.0)  # next to the top wall
+    thickness = 1.5 + 0.1 * (y - 22.0)
     return grid, source, thickness
 
 
@@ -52,7 +52,7 @@ def run(threads, rheology, dt_steps):
     ids=["frictional-pore-pressure", "bingham"],
 )
 def test_one_and_two_threads_agree_bitwise(rheology):
-    steps = [3.0, 4.0]
+    steps = [2.0, 2.0]
     grid1, sph1 = run(1, rheology, steps)
     grid2, sph2 = run(2, rheology, steps)
 
@@ -60,6 +60,7 @@ def test_one_and_two_threads_agree_bitwise(rheology):
     assert sph1.n_particles >= 200
     assert sph1.n_steps > 50
     assert float(np.abs(sph1.particles["vx"]).max()) > 0.1
+    assert float(sph1.particles["y"].max()) > 35.0  # within reach of the wall face at y = 37
     if isinstance(rheology, Frictional):
         assert float(sph1.particles["basal_pore_pressure"].max()) > 0.0
 
