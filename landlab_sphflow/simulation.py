@@ -121,6 +121,11 @@ class Simulation:
             self.n_steps += steps
             taken += steps
             self.outflow += outflow
+            if math.isnan(self._dt):
+                raise FloatingPointError(
+                    f"SPHRunout: particle positions became non-finite at t = {self.time:.6g} s "
+                    f"(step {self.n_steps}); please report this with the inputs"
+                )
             if progress is not None:
                 progress(self.time - t_before)
         if not stop_at_rest and (s.n == 0 or not math.isfinite(self._dt)):

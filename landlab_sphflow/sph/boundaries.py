@@ -134,12 +134,17 @@ def make_ghosts(fields, status, n, kind, geometry, reach, source, mirror):
 def apply_boundaries(fields, status, n, kind, geometry):
     """Reflect particles that stepped into wall cells; remove those that left the domain.
 
-    Returns the volume removed this step (the outflow).
+    Returns the volume removed this step (the outflow) and the number of particles whose
+    position is not finite (an engine failure, never booked as outflow).
     """
     n_rows, n_cols = kind.shape
     outflow = 0.0
+    invalid = 0
     for i in range(n):
         if status[i] == REMOVED:
+            continue
+        if not (math.isfinite(fields[X, i]) and math.isfinite(fields[Y, i])):
+            invalid += 1
             continue
         row, col = node_of(geometry, n_rows, n_cols, fields[X, i], fields[Y, i])
         if row >= 0 and kind[row, col] == WALL:
@@ -164,4 +169,4 @@ def apply_boundaries(fields, status, n, kind, geometry):
         if row < 0 or kind[row, col] == OPEN:
             status[i] = REMOVED
             outflow += fields[VOL, i]
-    return outflow
+    return outflow, invalid

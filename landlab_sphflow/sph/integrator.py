@@ -168,11 +168,13 @@ def stable_time_step(fields, status, n, physics, with_stress, cell):
         ell = fields[ELL, i]
         speed = math.hypot(fields[VX, i], fields[VY, i])
         dt = min(dt, physics[CFL] * ell / (fields[CS, i] + speed + 1e-12))
-        if speed > 0.0:
-            dt = min(dt, 0.5 * cell / speed)
         accel = math.hypot(fields[AX, i], fields[AY, i])
         if accel > 0.0:
             dt = min(dt, 0.25 * math.sqrt(ell / accel))
+            # the drift uses the kicked speed, at most speed + accel dt / 2
+            dt = min(dt, (math.sqrt(speed * speed + accel * cell) - speed) / accel)
+        elif speed > 0.0:
+            dt = min(dt, 0.5 * cell / speed)
         if with_stress:
             dt = min(dt, 0.125 * ell * ell * physics[RHO] / fields[MUEFF, i])
     return dt
@@ -285,7 +287,8 @@ def advance(fields, status, n, cell_of, order, source, mirror, kind, surfaces, g
     ``physics[REST_SPEED]`` (the mass is then frozen at rest); otherwise a mass at rest keeps
     being stepped, held exactly by the friction clamp. Expects the rates of the current state
     to be evaluated (``dt`` is the stable step they gave). Returns
-    ``(t, dt, steps, outflow, at_rest)``, ``at_rest`` true when every particle rests.
+    ``(t, dt, steps, outflow, at_rest)``, ``at_rest`` true when every particle rests; ``dt``
+    is NaN if a particle position became non-finite (the state is then left as it is).
     """
     outflow = 0.0
     steps = 0
@@ -294,7 +297,10 @@ def advance(fields, status, n, cell_of, order, source, mirror, kind, surfaces, g
         step = min(dt, t_end - t)
         clamped_kick(fields, status, n, 0.5 * step, physics, rheo_kind, rheo)
         drift(fields, status, n, step, rheo_kind, rheo)
-        outflow += apply_boundaries(fields, status, n, kind, geometry)
+        removed, invalid = apply_boundaries(fields, status, n, kind, geometry)
+        outflow += removed
+        if invalid > 0:
+            return t, np.nan, steps, outflow, False
         dt = evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, surfaces,
                             geometry, physics, law, rheo_kind, rheo)
         clamped_kick(fields, status, n, 0.5 * step, physics, rheo_kind, rheo)

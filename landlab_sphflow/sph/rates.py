@@ -178,7 +178,9 @@ def pore_pressure_decay(p1, b_fact, hw, dt):
     Eqs. (19) and (51) with B_fact = pi**2 c_v / 4, integrated exactly over the step.
     B_fact = 0 is undrained; a dry layer (h_w = 0) carries no pore pressure.
     """
-    if hw <= 0.0:
+    if b_fact <= 0.0:
+        return p1
+    if hw * hw <= 0.0:
         return 0.0
     return p1 * math.exp(-b_fact * dt / (hw * hw))
 
