@@ -10,10 +10,9 @@ import numpy as np
 
 from .ledger import VolumeBalance
 from .mapping import node_depth_and_speed
-from .particles import ELL, GN, H, P1, REMOVED, RESTING, VOL, ParticleState
+from .particles import GN, H, P1, REMOVED, RESTING, VOL, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
-from .sph import integrator
 from .sph.integrator import advance, evaluate_rates
 
 GRAVITY = 9.81
