@@ -1,11 +1,11 @@
 """Particles to nodes: volume-conserving depth and speed, and the hazard accumulators.
 
-Each particle spreads its volume over the nodes within its footprint with kernel weights,
-renormalised over the nodes that are not walls, so the mapped depth times the cell area sums
-exactly to the particles' volume. The footprint follows the area a particle covers,
-sqrt(V/h) (its spacing), kept between half a cell and four cells: a dense flow maps to the
-few nodes around each particle, a thin sheet whose particles are further apart than the
-nodes still maps to a continuous field. Speed at a node is the volume-weighted mean particle
+Each particle spreads its volume over nodes with weights renormalised over the nodes that
+are not walls, so the mapped depth times the cell area sums exactly to the particles'
+volume. The footprint follows the area a particle covers, sqrt(V/h) (its spacing): a
+particle no wider than a cell goes to the four nodes around it (bilinear weights); a wider
+one, in a thin sheet whose particles lie further apart than the nodes, to the nodes within
+its kernel (up to four cells), so the field stays continuous. Speed at a node is the volume-weighted mean particle
 speed. Only nodes near particles are touched, so the cost follows the flow, not the raster.
 The scatter is serial: the result does not depend on threads.
 """
@@ -50,77 +50,112 @@ def node_weight(kind, geometry, x, y, row, col, ell):
     return kernel_w(r, ell)
 
 
+@njit(cache=True, inline="always")
+def _add(node, share, value, volume, momentum, touched, n_touched):
+    if volume[node] == 0.0 and n_touched < touched.size:
+        touched[n_touched] = node
+        n_touched += 1
+    volume[node] += share
+    momentum[node] += share * value
+    return n_touched
+
+
 @njit(cache=True)
-def spread(fields, i, kind, geometry, value, volume, momentum):
-    """Add particle i's volume (and volume x ``value``) to the nodes of its footprint."""
-    n_cols = kind.shape[1]
+def spread(fields, i, kind, geometry, value, volume, momentum, touched, n_touched):
+    """Add particle i's volume (and volume x ``value``) to the nodes of its footprint.
+
+    A particle no wider than a cell goes to the four nodes around it (bilinear weights); a
+    wider one to the nodes within its kernel footprint. Weights are renormalised over the
+    nodes that are not walls. Nodes reached for the first time are appended to ``touched``
+    (if it has room); returns the new count of touched nodes.
+    """
+    n_rows, n_cols = kind.shape
     row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
     x = fields[X, i]
     y = fields[Y, i]
-    total = 0.0
-    for row in range(row_lo, row_hi + 1):
-        for col in range(col_lo, col_hi + 1):
-            total += node_weight(kind, geometry, x, y, row, col, ell)
-    if total <= 0.0:  # no active node in reach: the node of its own cell takes it all
-        col = int(math.floor((x - geometry[0]) / geometry[2] + 0.5))
-        row = int(math.floor((y - geometry[1]) / geometry[3] + 0.5))
-        volume[row * n_cols + col] += fields[VOL, i]
-        momentum[row * n_cols + col] += fields[VOL, i] * value
-        return
-    for row in range(row_lo, row_hi + 1):
-        for col in range(col_lo, col_hi + 1):
-            w = node_weight(kind, geometry, x, y, row, col, ell)
-            if w > 0.0:
-                share = fields[VOL, i] * w / total
-                volume[row * n_cols + col] += share
-                momentum[row * n_cols + col] += share * value
+    volume_i = fields[VOL, i]
+    if fields[VOL, i] <= fields[H, i] * geometry[2] * geometry[3]:  # covers <= one cell
+        fx = (x - geometry[0]) / geometry[2]
+        fy = (y - geometry[1]) / geometry[3]
+        col = int(math.floor(fx))
+        row = int(math.floor(fy))
+        tx = fx - col
+        ty = fy - row
+        total = 0.0
+        for k in range(4):
+            r = row + k // 2
+            c = col + k % 2
+            if 0 <= r < n_rows and 0 <= c < n_cols and kind[r, c] != WALL:
+                total += (tx if k % 2 else 1.0 - tx) * (ty if k // 2 else 1.0 - ty)
+        if total > 0.0:
+            for k in range(4):
+                r = row + k // 2
+                c = col + k % 2
+                if 0 <= r < n_rows and 0 <= c < n_cols and kind[r, c] != WALL:
+                    w = (tx if k % 2 else 1.0 - tx) * (ty if k // 2 else 1.0 - ty)
+                    if w > 0.0:
+                        n_touched = _add(r * n_cols + c, volume_i * w / total, value,
+                                         volume, momentum, touched, n_touched)
+            return n_touched
+    else:
+        total = 0.0
+        for row in range(row_lo, row_hi + 1):
+            for col in range(col_lo, col_hi + 1):
+                total += node_weight(kind, geometry, x, y, row, col, ell)
+        if total > 0.0:
+            for row in range(row_lo, row_hi + 1):
+                for col in range(col_lo, col_hi + 1):
+                    w = node_weight(kind, geometry, x, y, row, col, ell)
+                    if w > 0.0:
+                        n_touched = _add(row * n_cols + col, volume_i * w / total, value,
+                                         volume, momentum, touched, n_touched)
+            return n_touched
+    # no active node in reach: the node of its own cell takes it all
+    col = int(math.floor((x - geometry[0]) / geometry[2] + 0.5))
+    row = int(math.floor((y - geometry[1]) / geometry[3] + 0.5))
+    return _add(row * n_cols + col, volume_i, value, volume, momentum, touched, n_touched)
 
 
 @njit(cache=True)
-def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum):
-    """Add particle volume and volume x speed to node arrays (flat, length n_nodes)."""
+def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum, touched):
+    """Add particle volume and volume x speed to node arrays (flat, length n_nodes).
+
+    Returns the number of nodes listed in ``touched`` (those the particles reached first).
+    """
+    n_touched = 0
     for i in range(n):
         if status[i] == REMOVED or (resting_only and status[i] != RESTING):
             continue
         speed = math.hypot(fields[VX, i], fields[VY, i])
-        spread(fields, i, kind, geometry, speed, volume, momentum)
+        n_touched = spread(fields, i, kind, geometry, speed, volume, momentum, touched,
+                           n_touched)
+    return n_touched
 
 
 @njit(cache=True)
-def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum,
+def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum, touched,
             peak_depth, peak_speed, peak_flux, arrival):
     """Update peak depth, peak speed, peak momentum flux and arrival time at the flow's nodes.
 
     A node is reached when its depth exceeds ``threshold``; peak speed and momentum flux
     h v**2 are recorded only while it is. ``volume`` and ``momentum`` are scratch arrays
-    that are zero on entry and left zero on exit.
+    that are zero on entry and left zero on exit; ``touched`` (one slot per node) lists
+    the nodes the flow reaches, so the work follows the flow, not the raster.
     """
-    map_volume(fields, status, n, kind, geometry, False, volume, momentum)
+    n_touched = map_volume(fields, status, n, kind, geometry, False, volume, momentum, touched)
     area = geometry[2] * geometry[3]
-    n_rows, n_cols = kind.shape
-    for clear in (False, True):
-        for i in range(n):
-            if status[i] == REMOVED:
-                continue
-            row_lo, row_hi, col_lo, col_hi, _ = footprint(fields, i, geometry)
-            # the fallback node of spread() lies inside this window too
-            for row in range(max(row_lo - 1, 0), min(row_hi + 2, n_rows)):
-                for col in range(max(col_lo - 1, 0), min(col_hi + 2, n_cols)):
-                    node = row * n_cols + col
-                    if clear:
-                        volume[node] = 0.0
-                        momentum[node] = 0.0
-                        continue
-                    if volume[node] <= 0.0:
-                        continue
-                    depth = volume[node] / area
-                    speed = momentum[node] / volume[node]
-                    peak_depth[node] = max(peak_depth[node], depth)
-                    if depth > threshold:
-                        peak_speed[node] = max(peak_speed[node], speed)
-                        peak_flux[node] = max(peak_flux[node], depth * speed * speed)
-                        if math.isnan(arrival[node]):
-                            arrival[node] = t
+    for k in range(n_touched):
+        node = touched[k]
+        depth = volume[node] / area
+        speed = momentum[node] / volume[node]
+        peak_depth[node] = max(peak_depth[node], depth)
+        if depth > threshold:
+            peak_speed[node] = max(peak_speed[node], speed)
+            peak_flux[node] = max(peak_flux[node], depth * speed * speed)
+            if math.isnan(arrival[node]):
+                arrival[node] = t
+        volume[node] = 0.0
+        momentum[node] = 0.0
 
 
 def node_depth_and_speed(fields, status, n, kind, geometry, resting_only=False):
@@ -128,7 +163,8 @@ def node_depth_and_speed(fields, status, n, kind, geometry, resting_only=False):
     n_nodes = kind.size
     volume = np.zeros(n_nodes)
     momentum = np.zeros(n_nodes)
-    map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum)
+    map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum,
+               np.zeros(0, dtype=np.int64))
     depth = volume / (geometry[2] * geometry[3])
     speed = np.divide(momentum, volume, out=np.zeros(n_nodes), where=volume > 0.0)
     return depth, speed
