@@ -13,7 +13,7 @@ import math
 
 from numba import njit, prange
 
-from .kernels import kernel_dw, kernel_w
+from .kernels import SUPPORT, kernel_dw, kernel_w
 from .neighbours import pair_window
 
 ARTIFICIAL_VISCOSITY = 0.5
@@ -86,10 +86,18 @@ def stress_pair(sxx_i, sxy_i, syy_i, sxx_j, sxy_j, syy_j, h_i, h_j, v_j, rho, dw
 
 @njit(cache=True, inline="always")
 def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j):
-    """Return ``(r, W_IJ, dW/dr_IJ)`` of the symmetric kernel for one pair."""
+    """Return ``(r, W_IJ, dW/dr_IJ)`` of the symmetrised kernel for one pair.
+
+    Pairs beyond both supports (most candidates of a cell search) return zeros before any
+    square root or kernel is evaluated.
+    """
     dx = x_i - x_j
     dy = y_i - y_j
-    r = math.sqrt(dx * dx + dy * dy)
+    r2 = dx * dx + dy * dy
+    reach = SUPPORT * max(ell_i, ell_j)
+    if r2 >= reach * reach:
+        return reach, 0.0, 0.0
+    r = math.sqrt(r2)
     w = 0.5 * (kernel_w(r, ell_i) + kernel_w(r, ell_j))
     dw = 0.5 * (kernel_dw(r, ell_i) + kernel_dw(r, ell_j))
     return r, w, dw
