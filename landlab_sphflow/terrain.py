@@ -81,10 +81,6 @@ class Terrain:
         )
         self.geometry = np.array([x0, y0, dx, dy], dtype=np.float64)
 
-    @property
-    def shape(self):
-        return self.kind.shape
-
 
 @njit(cache=True, inline="always")
 def sample_terrain(surfaces, geometry, x, y):
