@@ -49,7 +49,7 @@ def seed_lattice(source_nodes, thickness, x0, y0, dx, dy, n_rows, n_cols, spacin
     # lattice points k with x = x_left + (k + 1/2) s, x_left the grid's left cell face
     x_left = x0 - 0.5 * dx
     y_bottom = y0 - 0.5 * dy
-    for index, (r, c) in enumerate(zip(rows, cols)):
+    for index, (r, c) in enumerate(zip(rows, cols, strict=True)):
         kx = np.arange(np.ceil((c * dx) / spacing - 0.5), np.ceil(((c + 1) * dx) / spacing - 0.5))
         ky = np.arange(np.ceil((r * dy) / spacing - 0.5), np.ceil(((r + 1) * dy) / spacing - 0.5))
         if kx.size == 0 or ky.size == 0:  # lattice coarser than the cell: one at its centre

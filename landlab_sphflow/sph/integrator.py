@@ -35,7 +35,7 @@ from .rates import (
 
 # physics: array of scalars passed to the engine
 G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED = range(6)
-# smoothing-length law ell = ell0 * (area / (V / h))**(-alpha / 2) clipped to [min, max]
+# smoothing-length law ell = ell0 * (V / (area h))**alpha, clipped to [min, max]
 ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX = range(5)
 BINGHAM_RATE_FLOOR_FACTOR = 1.0
 """The yield part of the Bingham in-plane viscosity is capped at this many times mu."""
