@@ -30,7 +30,7 @@ from .entrainment import entrain
 from .kernels import SUPPORT
 from .neighbours import bin_particles, pair_window, sort_by_cell, split_wide
 from .rates import (
-    artificial_viscosity_pair, bingham_depth_averaged_stress, depth_by_summation,
+    PAIR_FASTMATH, artificial_viscosity_pair, bingham_depth_averaged_stress, depth_by_summation,
     normal_gravity, pair_kernel, pore_pressure_decay, pore_pressure_limit,
     pressure_coefficient, pressure_pair,
     signal_speed, slope_gravity, stress_pair, velocity_gradient, wave_speed,
@@ -117,9 +117,10 @@ def pair_terms(fields, i, j, with_stress, rho):
     yij = fields[Y, i] - fields[Y, j]
     vxij = fields[VX, i] - fields[VX, j]
     vyij = fields[VY, i] - fields[VY, j]
-    signal = signal_speed(fields[CS, i], fields[CS, j], vxij, vyij, xij, yij, r)
-    dwx = dw * xij / r
-    dwy = dw * yij / r
+    inv_r = 1.0 / r
+    signal = signal_speed(fields[CS, i], fields[CS, j], vxij, vyij, xij, yij, inv_r)
+    dwx = dw * xij * inv_r
+    dwy = dw * yij * inv_r
     v_j = fields[VOL, j]
     ax, ay = pressure_pair(fields[PF, i], fields[PF, j], v_j, dwx, dwy)
     qx, qy = artificial_viscosity_pair(
@@ -140,7 +141,7 @@ def pair_terms(fields, i, j, with_stress, rho):
     return ax, ay, signal
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, with_stress, rho):
     """Add the pair terms (pressure, artificial viscosity, stress) to the accelerations.
 

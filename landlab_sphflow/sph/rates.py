@@ -17,6 +17,9 @@ from .kernels import SUPPORT, kernel_dw, kernel_w
 from ..particles import REMOVED
 from .neighbours import pair_window
 
+PAIR_FASTMATH = {"arcp", "contract"}
+"""LLVM may use reciprocals and fused multiply-adds in the pair loops (same code on every
+thread, so results stay independent of the thread count)."""
 ARTIFICIAL_VISCOSITY = 0.5
 """Monaghan's alpha for the artificial viscosity (dimensionless)."""
 
@@ -73,14 +76,14 @@ def artificial_viscosity_pair(vxij, vyij, xij, yij, r2, ell, c_mean, h_mean, v_j
 
 
 @njit(cache=True, inline="always")
-def signal_speed(c_i, c_j, vxij, vyij, xij, yij, r):
+def signal_speed(c_i, c_j, vxij, vyij, xij, yij, inv_r):
     """Signal speed of a pair, c_I + c_J - 3 min(v_IJ . x_IJ / r, 0) (Monaghan, 1997).
 
     The speed at which information travels between two particles: both wave speeds plus
     three times their approach speed. Sets the CFL step; a flow moving as a whole at any
     speed keeps the step it has at rest (Lagrangian particles carry no advection limit).
     """
-    return c_i + c_j - 3.0 * min((vxij * xij + vyij * yij) / r, 0.0)
+    return c_i + c_j - 3.0 * min((vxij * xij + vyij * yij) * inv_r, 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -110,12 +113,14 @@ def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j):
     if r2 >= reach * reach:
         return reach, 0.0, 0.0
     r = math.sqrt(r2)
+    if ell_i == ell_j:  # most pairs (smoothing lengths sit at their floor): one evaluation
+        return r, kernel_w(r, ell_i), kernel_dw(r, ell_i)
     w = 0.5 * (kernel_w(r, ell_i) + kernel_w(r, ell_j))
     dw = 0.5 * (kernel_dw(r, ell_i) + kernel_dw(r, ell_j))
     return r, w, dw
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def depth_by_summation(n_real, x, y, volume, ell, h, status, order, cell_start, grid, cell_ell,
                        wide):
     """Depth by SPH summation, h_I = sum_J V_J W_IJ (the paper's form after eq. 50).
