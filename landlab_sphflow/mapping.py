@@ -105,7 +105,7 @@ def spread_bilinear(fields, i, kind, geometry, value, volume, momentum):
     momentum[node + n_cols + 1] += scale * w3 * value
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def spread_kernel(fields, i, kind, geometry, value, volume, momentum):
     """Add particle i's volume (and volume x ``value``) to the nodes within its footprint.
 

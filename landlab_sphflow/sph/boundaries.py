@@ -28,7 +28,7 @@ def node_of(geometry, n_rows, n_cols, x, y):
     return row, col
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _wall_face(kind, geometry, row, col, d_row, d_col, reach, position):
     """Coordinate of the nearest wall face from node (row, col) along (d_row, d_col).
 
@@ -56,7 +56,7 @@ def _wall_face(kind, geometry, row, col, d_row, d_col, reach, position):
         k += 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _nearer(position, a, b):
     """The nearer of two wall coordinates (NaN means none)."""
     if math.isnan(a):
@@ -66,7 +66,7 @@ def _nearer(position, a, b):
     return b
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _image(position, face, gap):
     """Mirror of ``position`` across the wall at ``face``, at least ``gap`` away from it.
 
@@ -80,7 +80,7 @@ def _image(position, face, gap):
     return image
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_ghost(fields, status, source, mirror, slot, i, x, y, flags):
     fields[X, slot] = x
     fields[Y, slot] = y
