@@ -54,7 +54,7 @@ def stages(sim):
 
     def forces():
         grid, cell_start, cell_ell = binned["cells"]
-        eng.pair_forces(f, st, n, s.order, cell_start, grid, cell_ell, binned["wide"], False,
+        eng.pair_forces(f, st, n, s.order, cell_start, grid, cell_ell, binned["wide"], None,
                         sim.physics[eng.RHO])
 
     return [

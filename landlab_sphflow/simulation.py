@@ -13,7 +13,7 @@ from .mapping import node_depth_and_speed
 from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
-from .sph.integrator import advance, evaluate_rates, finish_step
+from .sph.integrator import advance, evaluate_rates, finish_step, uses_stress
 
 GRAVITY = 9.81
 CFL_NUMBER = 0.3
@@ -70,6 +70,7 @@ class Simulation:
             [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0]
         )
         self.rheo_kind, self.rheo = rheology.engine_parameters()
+        self.stress = self.rheo if uses_stress(self.rheo_kind, self.rheo) else None
         n_nodes = terrain.kind.size
         self.entrainment_coefficient = float(entrainment_coefficient)
         self.erodible_volume = (np.zeros(n_nodes) if erodible_volume is None
@@ -103,7 +104,7 @@ class Simulation:
         evaluate_rates(
             s.fields, s.status, s.n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
             t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics, self.law,
-            self.rheo_kind, self.rheo,
+            self.rheo_kind, self.rheo, self.stress,
         )
         return finish_step(s.fields, s.status, s.n, 0.0, self.physics, self.rheo_kind,
                            self.rheo, self.law, t.geometry)
@@ -129,7 +130,7 @@ class Simulation:
             self.time, self._dt, steps, outflow, self.at_rest = advance(
                 s.fields, s.status, s.n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
                 t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics, self.law,
-                self.rheo_kind, self.rheo, self.time, t_end, self._dt, chunk,
+                self.rheo_kind, self.rheo, self.stress, self.time, t_end, self._dt, chunk,
                 self._scratch_volume, self._scratch_momentum, self.peak_depth,
                 self.peak_speed, self.peak_flux, self.arrival, stop_at_rest,
                 self.entrainment_coefficient,

@@ -106,9 +106,9 @@ def sync_ghosts(fields, n, n_total, source, mirror, rows):
 
 
 @njit(cache=True, inline="always")
-def pair_terms(fields, i, j, with_stress, rho):
+def pair_terms(fields, i, j, stress, rho):
     """Acceleration of i from its pair with j (pressure, viscosity, stress) and their signal
-    speed; zeros beyond both supports."""
+    speed; zeros beyond both supports. The stress term only if ``stress`` is not None."""
     r, _, dw = pair_kernel(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j],
                            fields[ELL, i], fields[ELL, j])
     if r <= 0.0 or dw == 0.0:
@@ -130,7 +130,7 @@ def pair_terms(fields, i, j, with_stress, rho):
     )
     ax += qx
     ay += qy
-    if with_stress:
+    if stress is not None:
         sx, sy = stress_pair(
             fields[SXX, i], fields[SXY, i], fields[SYY, i],
             fields[SXX, j], fields[SXY, j], fields[SYY, j],
@@ -142,7 +142,7 @@ def pair_terms(fields, i, j, with_stress, rho):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, with_stress, rho):
+def pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, stress, rho):
     """Add the pair terms (pressure, artificial viscosity, stress) to the accelerations.
 
     Partners come from the cells around the particle and from the list of wide particles
@@ -161,12 +161,12 @@ def pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, with
         for row in range(row_lo, row_hi + 1):
             first = row * grid_cols  # a row of cells is one run of ``order``
             for k in range(cell_start[first + col_lo], cell_start[first + col_hi + 1]):
-                px, py, pair_signal = pair_terms(fields, i, order[k], with_stress, rho)
+                px, py, pair_signal = pair_terms(fields, i, order[k], stress, rho)
                 ax += px
                 ay += py
                 signal = max(signal, pair_signal)
         for j in wide:
-            px, py, pair_signal = pair_terms(fields, i, j, with_stress, rho)
+            px, py, pair_signal = pair_terms(fields, i, j, stress, rho)
             ax += px
             ay += py
             signal = max(signal, pair_signal)
@@ -202,7 +202,7 @@ def particle_time_step(fields, i, physics, with_stress, cell):
     return dt
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def uses_stress(rheo_kind, rheo):
     """True if the rheology has an in-plane stress (Bingham with eq. 22 switched on)."""
     return rheo_kind == BINGHAM and rheo[3] > 0.5
@@ -229,8 +229,13 @@ def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, law, geome
 
 @njit(cache=True)
 def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, wall_distance,
-                   surfaces, geometry, physics, law, rheo_kind, rheo):
-    """All rates at the current positions (accelerations, depths, stresses, signal speeds)."""
+                   surfaces, geometry, physics, law, rheo_kind, rheo, stress):
+    """All rates at the current positions (accelerations, depths, stresses, signal speeds).
+
+    ``stress`` is the rheology's parameters if it has an in-plane stress (:func:`uses_stress`),
+    else None: numba then compiles no stress pass at all (branches on None are pruned at
+    compile time), which keeps the first compilation of a frictional run short.
+    """
     ell_min = np.inf
     ell_max = 0.0
     for i in range(n):
@@ -250,14 +255,13 @@ def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, wall
                        status, order, cell_start, grid, cell_ell, wide)
     terrain_terms(fields, status, n, surfaces, geometry, physics, rheo_kind)
     sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
-    with_stress = uses_stress(rheo_kind, rheo)
-    if with_stress:
+    if stress is not None:
         velocity_gradient(n, fields[X], fields[Y], fields[VX], fields[VY], fields[VOL],
                           fields[H], fields[ELL], status, order, cell_start, grid, cell_ell,
                           wide, fields[DUDX], fields[DUDY], fields[DVDX], fields[DVDY])
-        bingham_stresses(fields, status, n, rheo)
+        bingham_stresses(fields, status, n, stress)
         sync_ghosts(fields, n, n_total, source, mirror, (SXX, SXY, SYY))
-    pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, with_stress,
+    pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, stress,
                 physics[RHO])
 
 
@@ -326,7 +330,7 @@ def freeze(fields, status, n):
 
 @njit(cache=True)
 def advance(fields, status, n, cell_of, order, source, mirror, kind, wall_distance, surfaces,
-            geometry, physics, law, rheo_kind, rheo, t, t_end, dt, max_steps, acc_volume,
+            geometry, physics, law, rheo_kind, rheo, stress, t, t_end, dt, max_steps, acc_volume,
             acc_momentum,
             peak_depth, peak_speed, peak_flux, arrival, stop_at_rest,
             entrainment_coefficient, erodible_volume, eroded_volume):
@@ -357,7 +361,7 @@ def advance(fields, status, n, cell_of, order, source, mirror, kind, wall_distan
         if steps % SORT_INTERVAL == 0:
             sort_by_cell(fields, status, n, SUPPORT * law[ELL0], cell_of, order)
         evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, wall_distance,
-                       surfaces, geometry, physics, law, rheo_kind, rheo)
+                       surfaces, geometry, physics, law, rheo_kind, rheo, stress)
         dt = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo, law, geometry)
         t += step
         steps += 1
