@@ -75,7 +75,7 @@ def stages(sim):
                                       sim._scratch_volume, sim._scratch_momentum,
                                       sim.peak_depth.copy(),
                                       sim.peak_speed.copy(), sim.peak_flux.copy(),
-                                      sim.arrival.copy())),
+                                      sim.arrival.copy(), sim.touched.copy())),
     ]
 
 

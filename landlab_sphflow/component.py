@@ -326,8 +326,7 @@ class SPHRunout(Component):
         self._update_topography = bool(update_topography)
         self._topography_updated = False
         self.initialize_output_fields()
-        self.grid.at_node["runout__arrival_time"][:] = np.nan
-        self._write_fields()
+        self._write_fields(whole=True)
 
     def run_one_step(self, dt=None):
         """Run the whole event (``dt=None``) or advance by ``dt`` seconds.
@@ -379,18 +378,30 @@ class SPHRunout(Component):
         return tqdm(total=total, unit="s", desc="SPHRunout", leave=False,
                     bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated [{elapsed}]")
 
-    def _write_fields(self):
+    def _write_fields(self, whole=False):
+        """Write the output fields over the window of nodes the flow has reached.
+
+        The nodes outside it hold the values written at set-up (``whole``), so a run on a
+        large DEM does not rewrite the whole raster after every call.
+        """
         sim = self._sim
-        depth, speed, deposit = sim.node_fields(finished=self._finished or self.at_rest)
+        rows, cols, depth, speed, deposit = sim.node_fields(
+            finished=self._finished or self.at_rest, whole=whole)
+        shape = self.grid.shape
+
+        def window(values):
+            return values.reshape(shape)[rows, cols]
+
         at = self.grid.at_node
-        at["runout__flow_depth"][:] = depth
-        at["runout__flow_speed"][:] = speed
-        at["runout__deposit_thickness"][:] = deposit
-        at["runout__peak_flow_depth"][:] = sim.peak_depth
-        at["runout__peak_velocity"][:] = sim.peak_speed
-        at["runout__peak_momentum_flux"][:] = sim.peak_flux
-        at["runout__arrival_time"][:] = sim.arrival
-        at["runout__erosion_depth"][:] = sim.eroded_volume / (self.grid.dx * self.grid.dy)
+        window(at["runout__flow_depth"])[:] = depth
+        window(at["runout__flow_speed"])[:] = speed
+        window(at["runout__deposit_thickness"])[:] = deposit
+        window(at["runout__peak_flow_depth"])[:] = window(sim.peak_depth)
+        window(at["runout__peak_velocity"])[:] = window(sim.peak_speed)
+        window(at["runout__peak_momentum_flux"])[:] = window(sim.peak_flux)
+        window(at["runout__arrival_time"])[:] = window(sim.arrival)
+        window(at["runout__erosion_depth"])[:] = (window(sim.eroded_volume)
+                                                   / (self.grid.dx * self.grid.dy))
 
     @property
     def particles(self):

@@ -178,16 +178,18 @@ def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum
 
 @njit(cache=True)
 def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum,
-            peak_depth, peak_speed, peak_flux, arrival):
+            peak_depth, peak_speed, peak_flux, arrival, touched):
     """Update peak depth, peak speed, peak momentum flux and arrival time at the flow's nodes.
 
     A node is reached when its depth exceeds ``threshold``; peak speed and momentum flux
     h v**2 are recorded only while it is. ``volume`` and ``momentum`` are scratch arrays
     that are zero on entry and left zero on exit. Only the window of nodes around the
-    particles is visited, so the work follows the flow, not the raster.
+    particles is visited, so the work follows the flow, not the raster; ``touched``
+    (``[row_lo, row_hi, col_lo, col_hi]``) grows to cover every window visited.
     """
     row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry, False,
                                                 volume, momentum)
+    grow_window(touched, row_lo, row_hi, col_lo, col_hi)
     n_cols = kind.shape[1]
     area = geometry[2] * geometry[3]
     for row in range(row_lo, row_hi + 1):
@@ -206,12 +208,38 @@ def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum,
             momentum[node] = 0.0
 
 
-def node_depth_and_speed(fields, status, n, kind, geometry, resting_only=False):
-    """Mapped flow depth (m) and speed (m/s) at every node, as flat arrays."""
-    n_nodes = kind.size
-    volume = np.zeros(n_nodes)
-    momentum = np.zeros(n_nodes)
-    map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum)
-    depth = volume / (geometry[2] * geometry[3])
-    speed = np.divide(momentum, volume, out=np.zeros(n_nodes), where=volume > 0.0)
-    return depth, speed
+@njit(cache=True)
+def grow_window(window, row_lo, row_hi, col_lo, col_hi):
+    """Grow ``window`` (``[row_lo, row_hi, col_lo, col_hi]``, empty if lo > hi) to cover
+    the given one (ignored if empty)."""
+    if row_lo > row_hi or col_lo > col_hi:
+        return
+    if window[0] > window[1]:
+        window[0], window[1], window[2], window[3] = row_lo, row_hi, col_lo, col_hi
+        return
+    window[0] = min(window[0], row_lo)
+    window[1] = max(window[1], row_hi)
+    window[2] = min(window[2], col_lo)
+    window[3] = max(window[3], col_hi)
+
+
+def window_depth_and_speed(fields, status, n, kind, geometry, reached, volume, momentum,
+                           resting_only=False, whole=False):
+    """Mapped flow depth (m) and speed (m/s) over the window of nodes reached, as 2D arrays.
+
+    ``reached`` (``[row_lo, row_hi, col_lo, col_hi]``) is grown first to cover the nodes the
+    particles reach now; ``whole`` maps over the whole grid instead. ``volume`` and
+    ``momentum`` are flat scratch arrays, zero on entry and left zero. Returns ``(rows,
+    cols, depth, speed)`` with ``rows`` and ``cols`` the window's slices.
+    """
+    grow_window(reached, *map_volume(fields, status, n, kind, geometry, resting_only, volume,
+                                     momentum))
+    rows = slice(None) if whole else slice(int(reached[0]), int(reached[1]) + 1)
+    cols = slice(None) if whole else slice(int(reached[2]), int(reached[3]) + 1)
+    v = volume.reshape(kind.shape)[rows, cols]
+    m = momentum.reshape(kind.shape)[rows, cols]
+    depth = v / (geometry[2] * geometry[3])
+    speed = np.divide(m, v, out=np.zeros_like(v), where=v > 0.0)
+    v[:] = 0.0
+    m[:] = 0.0
+    return rows, cols, depth, speed

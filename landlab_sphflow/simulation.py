@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from .ledger import VolumeBalance
-from .mapping import node_depth_and_speed
+from .mapping import window_depth_and_speed
 from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
@@ -82,6 +82,8 @@ class Simulation:
         self.peak_speed = np.zeros(n_nodes)
         self.peak_flux = np.zeros(n_nodes)
         self.arrival = np.full(n_nodes, np.nan)
+        self.touched = np.array([0, -1, 0, -1], dtype=np.int64)
+        """Window of nodes ``[row_lo, row_hi, col_lo, col_hi]`` reached so far (empty)."""
         self.time = 0.0
         self.n_steps = 0
         self.outflow = 0.0
@@ -132,7 +134,7 @@ class Simulation:
                 t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics, self.law,
                 self.rheo_kind, self.rheo, self.stress, self.time, t_end, self._dt, chunk,
                 self._scratch_volume, self._scratch_momentum, self.peak_depth,
-                self.peak_speed, self.peak_flux, self.arrival, stop_at_rest,
+                self.peak_speed, self.peak_flux, self.arrival, self.touched, stop_at_rest,
                 self.entrainment_coefficient,
                 self.erodible_volume, self.eroded_volume,
             )
@@ -165,14 +167,24 @@ class Simulation:
             outflow=self.outflow,
         )
 
-    def node_fields(self, finished=False):
-        """Mapped depth, speed and deposit thickness at nodes (flat arrays)."""
+    def node_fields(self, finished=False, whole=False):
+        """Mapped depth, speed and deposit thickness over the nodes the flow has reached.
+
+        Returns ``(rows, cols, depth, speed, deposit)``: the 2D arrays cover the window of
+        nodes ``[rows, cols]`` of the grid (slices) that holds every node the particles'
+        volume has been mapped to since the start, so the nodes outside it hold zero;
+        ``whole`` makes the window the whole grid.
+        """
         s = self.state
         t = self.terrain
-        depth, speed = node_depth_and_speed(s.fields, s.status, s.n, t.kind, t.geometry)
+        rows, cols, depth, speed = window_depth_and_speed(
+            s.fields, s.status, s.n, t.kind, t.geometry, self.touched, self._scratch_volume,
+            self._scratch_momentum, whole=whole)
         if finished:
             deposit = depth.copy()
         else:
-            deposit, _ = node_depth_and_speed(s.fields, s.status, s.n, t.kind, t.geometry,
-                                              resting_only=True)
-        return depth, speed, deposit
+            # the resting particles lie within the window already: it does not grow
+            _, _, deposit, _ = window_depth_and_speed(
+                s.fields, s.status, s.n, t.kind, t.geometry, self.touched,
+                self._scratch_volume, self._scratch_momentum, resting_only=True, whole=whole)
+        return rows, cols, depth, speed, deposit
