@@ -338,6 +338,8 @@ class SPHRunout(Component):
         arrival times keep accumulating over successive calls. With
         ``update_topography`` the terrain is updated once, after the call that ends the
         event (a whole-event run, or a ``dt`` run after which the mass is at rest or gone).
+        The output fields are rewritten over the window of nodes the flow has reached since
+        the start; the other nodes keep the values the set-up wrote (zero, NaN arrival).
         """
         sim = self._sim
         if dt is None:
