@@ -1,0 +1,116 @@
+"""NetCDF (CF conventions) to and from node fields, with the grid's CRS kept."""
+import numpy as np
+
+from ..results import (
+    dataset_to_grid,
+    dataset_to_netcdf,
+    fields_to_dataset,
+)
+from ..results import read_netcdf as read_netcdf_dataset
+from .common import (
+    GRID_MAPPING_NAME, crs_to_wkt, existing_file, field_names, grid_crs, output_path,
+    set_crs, west_north_edges,
+)
+
+
+def write_netcdf(grid, path, names=None, crs=None, attrs=None, closed_as_nodata=True):
+    """Write node fields to NetCDF with the georeferencing kept (CF conventions).
+
+    The variables of :func:`landlab_sphflow.results.fields_to_dataset` (dims ``(y, x)``,
+    node coordinates ``x`` and ``y`` in m), plus, where a CRS is known, a scalar
+    ``spatial_ref`` variable with ``crs_wkt`` (and GDAL's ``spatial_ref`` and
+    ``GeoTransform``) that every field names as its ``grid_mapping``.
+
+    Parameters
+    ----------
+    grid : RasterModelGrid
+    path : str or path
+    names : str or list of str, optional
+        Node fields; default ``topographic__elevation`` and every ``runout__*`` field.
+    crs : str or int, optional
+        CRS; default the grid's (:func:`grid_crs`). WKT is stored as given; other forms
+        (``"EPSG:32610"``) are converted with rasterio.
+    attrs : dict, optional
+        Global attributes (e.g. :func:`landlab_sphflow.results.run_attrs`).
+    closed_as_nodata : bool, optional
+        Write closed nodes as NaN, so that :func:`read_netcdf` closes them again.
+
+    Returns
+    -------
+    str
+        The path written.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from landlab import RasterModelGrid
+    >>> grid = RasterModelGrid((3, 4), xy_spacing=10.0, xy_of_lower_left=(500.0, 100.0))
+    >>> _ = grid.add_field("topographic__elevation", np.arange(12.0), at="node")
+    >>> grid.status_at_node[0] = grid.BC_NODE_IS_CLOSED
+    >>> path = write_netcdf(grid, os.path.join(tempfile.mkdtemp(), "dem.nc"),
+    ...                     crs='PROJCS["UTM 10N"]')
+    >>> back = read_netcdf(path)
+    >>> back.xy_of_lower_left, grid_crs(back)
+    ((500.0, 100.0), 'PROJCS["UTM 10N"]')
+    >>> int(back.status_at_node[0]) == grid.BC_NODE_IS_CLOSED
+    True
+    """
+    names = field_names(grid, names)
+    crs_wkt = crs_to_wkt(crs) if crs is not None else grid_crs(grid)
+    ds = fields_to_dataset(grid, names=names, attrs=attrs)
+    if closed_as_nodata:
+        closed = (grid.status_at_node == grid.BC_NODE_IS_CLOSED).reshape(grid.shape)
+        for name in names:
+            ds[name] = ds[name].where(~closed)
+    ds["x"].attrs["standard_name"] = "projection_x_coordinate"
+    ds["y"].attrs["standard_name"] = "projection_y_coordinate"
+    if crs_wkt:
+        west, north = west_north_edges(grid)
+        geotransform = f"{west} {grid.dx} 0 {north} 0 {-grid.dy}"
+        ds[GRID_MAPPING_NAME] = ((), np.int32(0), {"crs_wkt": crs_wkt, "spatial_ref": crs_wkt,
+                                                   "GeoTransform": geotransform})
+        for name in names:
+            ds[name].attrs["grid_mapping"] = GRID_MAPPING_NAME
+    return dataset_to_netcdf(ds, output_path(path))
+
+
+def read_netcdf(path, name="topographic__elevation", close_nodata=True):
+    """Read a NetCDF raster (as :func:`write_netcdf` writes) into a RasterModelGrid.
+
+    Every ``(y, x)`` variable becomes a node field; the CRS of a ``grid_mapping``
+    variable becomes the grid's (:func:`grid_crs`).
+
+    Parameters
+    ----------
+    path : str or path
+    name : str, optional
+        The variable whose NaN nodes are closed (the terrain).
+    close_nodata : bool, optional
+        Close the nodes where ``name`` is NaN.
+
+    Returns
+    -------
+    RasterModelGrid
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is not a file.
+    ValueError
+        If ``close_nodata`` and the file has no variable ``name``.
+    """
+    path = existing_file(path)
+    ds = read_netcdf_dataset(path)
+    if close_nodata and name not in ds:
+        raise ValueError(f"name: {path!r} has no variable {name!r} (has: {', '.join(ds)})")
+    grid = dataset_to_grid(ds)
+    mapping_names = {var.attrs["grid_mapping"] for var in ds.data_vars.values()
+                     if "grid_mapping" in var.attrs}
+    for mapping in sorted(mapping_names & set(ds.variables)):
+        attrs = ds[mapping].attrs
+        set_crs(grid, attrs.get("crs_wkt") or attrs.get("spatial_ref"))
+    if close_nodata:
+        missing = ~np.isfinite(grid.at_node[name])
+        grid.status_at_node[missing] = grid.BC_NODE_IS_CLOSED
+    return grid
