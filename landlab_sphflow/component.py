@@ -7,6 +7,7 @@ from .coupling import (
     apply_terrain_change,
     terrain_change,
 )
+from .fields import component_info, write_outputs
 from .inputs import (
     NODATA,
     node_kinds,
@@ -21,40 +22,6 @@ from .rheology import RHEOLOGIES, Frictional
 from .seeding import seed_lattice
 from .simulation import Simulation
 from .terrain import ACTIVE, WALL, Terrain
-
-_OUTPUTS = {
-    "runout__flow_depth": ("m", "Vertical thickness of the flowing mass now"),
-    "runout__flow_speed": ("m/s", "Depth-averaged speed of the flowing mass now"),
-    "runout__peak_flow_depth": ("m", "Largest flow depth reached during the event"),
-    "runout__peak_velocity": ("m/s", "Largest depth-averaged speed while the node was reached"),
-    "runout__peak_momentum_flux": (
-        "m**3/s**2",
-        "Largest flow depth times speed squared while the node was reached",
-    ),
-    "runout__arrival_time": (
-        "s",
-        "Time the flow depth first exceeded the depth threshold (NaN where never reached)",
-    ),
-    "runout__deposit_thickness": (
-        "m",
-        "Vertical thickness of the mass at rest (of all the mass once the event has ended)",
-    ),
-    "runout__erosion_depth": ("m", "Vertical depth of bed material entrained by the flow"),
-}
-
-_OPTIONAL_INPUTS = {
-    "soil__depth": ("inout", "m", "Depth of soil or weathered bedrock"),
-    "soil__thickness": ("inout", "m", "soil depth to restrictive layer"),
-    "soil__mean_relative_wetness": (
-        "in",
-        "None",
-        "Indicator of soil wetness; relative depth perched water table within the soil layer",
-    ),
-    "water_table__elevation": ("in", "m", "elevation of water table"),
-    "aquifer_base__elevation": ("in", "m", "elevation of impervious layer"),
-}
-"""Landlab fields read on request (docs and units as Landlab's own components have them)."""
-
 
 _KEYWORDS = (
     "source_mask",
@@ -159,7 +126,8 @@ class SPHRunout(Component):
     >>> from landlab_sphflow import SPHRunout, Frictional
     >>> grid = RasterModelGrid((12, 40), xy_spacing=2.0)
     >>> x = grid.x_of_node
-    >>> z = grid.add_field("topographic__elevation", np.maximum(50.0 - x, 0.0) * np.tan(np.radians(20.0)), at="node")
+    >>> slope = np.tan(np.radians(20.0))
+    >>> z = grid.add_field("topographic__elevation", np.maximum(50.0 - x, 0.0) * slope, at="node")
     >>> source = (x > 4.0) & (x < 14.0) & (grid.y_of_node > 6.0) & (grid.y_of_node < 16.0)
     >>> sph = SPHRunout(grid, source_mask=source, source_thickness=2.0,
     ...                 rheology=Frictional(tan_phi=0.3), particle_spacing=1.0)
@@ -188,38 +156,7 @@ class SPHRunout(Component):
   doi = {10.1002/nag.705}
 }"""
 
-    _info = {
-        "topographic__elevation": {
-            "dtype": float,
-            "intent": "inout",
-            "optional": False,
-            "units": "m",
-            "mapping": "node",
-            "doc": "Land surface topographic elevation",
-        },
-        **{
-            name: {
-                "dtype": float,
-                "intent": intent,
-                "optional": True,
-                "units": units,
-                "mapping": "node",
-                "doc": doc,
-            }
-            for name, (intent, units, doc) in _OPTIONAL_INPUTS.items()
-        },
-        **{
-            name: {
-                "dtype": float,
-                "intent": "out",
-                "optional": False,
-                "units": units,
-                "mapping": "node",
-                "doc": doc,
-            }
-            for name, (units, doc) in _OUTPUTS.items()
-        },
-    }
+    _info = component_info()
 
     def __init__(
         self,
@@ -381,29 +318,7 @@ class SPHRunout(Component):
                     bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated [{elapsed}]")
 
     def _write_fields(self, whole=False):
-        """Write the output fields over the window of nodes the flow has reached.
-
-        The nodes outside it hold the values written at set-up (``whole``), so a run on a
-        large DEM does not rewrite the whole raster after every call.
-        """
-        sim = self._sim
-        rows, cols, depth, speed, deposit = sim.node_fields(
-            finished=self._finished or self.at_rest, whole=whole)
-        shape = self.grid.shape
-
-        def window(values):
-            return values.reshape(shape)[rows, cols]
-
-        at = self.grid.at_node
-        window(at["runout__flow_depth"])[:] = depth
-        window(at["runout__flow_speed"])[:] = speed
-        window(at["runout__deposit_thickness"])[:] = deposit
-        window(at["runout__peak_flow_depth"])[:] = window(sim.peak_depth)
-        window(at["runout__peak_velocity"])[:] = window(sim.peak_speed)
-        window(at["runout__peak_momentum_flux"])[:] = window(sim.peak_flux)
-        window(at["runout__arrival_time"])[:] = window(sim.arrival)
-        window(at["runout__erosion_depth"])[:] = (window(sim.eroded_volume)
-                                                   / (self.grid.dx * self.grid.dy))
+        write_outputs(self.grid, self._sim, self._finished or self.at_rest, whole)
 
     @property
     def particles(self):
