@@ -54,8 +54,8 @@ def stages(sim):
 
     def forces():
         grid, cell_start, cell_ell = binned["cells"]
-        eng.pair_forces(f, st, n, s.order, cell_start, grid, cell_ell, binned["wide"], None,
-                        sim.physics[eng.RHO])
+        eng.pair_forces(f, st, n, s.order, cell_start, grid, cell_ell, binned["wide"],
+                        sim.stress, sim.physics[eng.RHO])
 
     return [
         ("kick and drift", lambda: eng.kick_and_drift(f, st, n, 0.0, sim.physics,
@@ -68,8 +68,8 @@ def stages(sim):
                                                     sim.physics, sim.rheo_kind)),
         ("pair forces", forces),
         ("kick, ell, time step", lambda: eng.finish_step(f, st, n, 0.0, sim.physics,
-                                                         sim.rheo_kind, sim.rheo, sim.law,
-                                                         t.geometry)),
+                                                         sim.rheo_kind, sim.rheo, sim.stress,
+                                                         sim.law, t.geometry)),
         ("status", lambda: eng.update_status(f, st, n)),
         ("observers", lambda: observe(f, st, n, t.kind, t.geometry, 0.0, 0.05,
                                       sim._scratch_volume, sim._scratch_momentum,

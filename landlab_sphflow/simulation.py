@@ -13,7 +13,7 @@ from .mapping import window_depth_and_speed
 from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
-from .sph.integrator import advance, evaluate_rates, finish_step, uses_stress
+from .sph.integrator import advance, evaluate_rates, finish_step
 
 GRAVITY = 9.81
 CFL_NUMBER = 0.3
@@ -70,7 +70,8 @@ class Simulation:
             [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0]
         )
         self.rheo_kind, self.rheo = rheology.engine_parameters()
-        self.stress = self.rheo if uses_stress(self.rheo_kind, self.rheo) else None
+        # the in-plane stress passes are compiled and run only for a rheology that has one
+        self.stress = self.rheo if getattr(rheology, "in_plane_stress", False) else None
         n_nodes = terrain.kind.size
         self.entrainment_coefficient = float(entrainment_coefficient)
         self.erodible_volume = (np.zeros(n_nodes) if erodible_volume is None
@@ -109,7 +110,7 @@ class Simulation:
             self.rheo_kind, self.rheo, self.stress,
         )
         return finish_step(s.fields, s.status, s.n, 0.0, self.physics, self.rheo_kind,
-                           self.rheo, self.law, t.geometry)
+                           self.rheo, self.stress, self.law, t.geometry)
 
     def run(self, t_end, progress=None, max_steps=None, stop_at_rest=True):
         """Advance to ``t_end`` (s); returns the steps taken.

@@ -23,7 +23,7 @@ from ..particles import (
     AX, AY, CS, DUDX, DUDY, DVDX, DVDY, ELL, FLOWING, GN, H, HWREL, MUEFF, P1, PF, REMOVED,
     RESTING, SIGNAL, SXX, SXY, SYY, VOL, VX, VY, X, XOLD, Y, YOLD,
 )
-from ..rheology import BINGHAM, FRICTIONAL, basal_resistance
+from ..rheology import FRICTIONAL, basal_resistance
 from ..terrain import sample_terrain
 from .boundaries import MIRROR_X, MIRROR_Y, apply_boundaries, make_ghosts
 from .entrainment import entrain
@@ -176,7 +176,7 @@ def pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, stre
 
 
 @njit(cache=True, inline="always")
-def particle_time_step(fields, i, physics, with_stress, cell):
+def particle_time_step(fields, i, physics, stress, cell):
     """Largest stable step for particle i: CFL on its signal speed, force and drift limits.
 
     CFL: dt <= C ell / (v_sig / 2), v_sig the largest pair signal speed (at rest 2 c, so
@@ -197,33 +197,26 @@ def particle_time_step(fields, i, physics, with_stress, cell):
         dt = min(dt, (math.sqrt(speed * speed + 2.0 * accel * reach) - speed) / accel)
     elif speed > 0.0:
         dt = min(dt, reach / speed)
-    if with_stress:
+    if stress is not None:
         dt = min(dt, 0.125 * ell * ell * physics[RHO] / fields[MUEFF, i])
     return dt
 
 
-@njit(cache=True)
-def uses_stress(rheo_kind, rheo):
-    """True if the rheology has an in-plane stress (Bingham with eq. 22 switched on)."""
-    return rheo_kind == BINGHAM and rheo[3] > 0.5
-
-
 @njit(cache=True, parallel=True)
-def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, law, geometry):
+def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, stress, law, geometry):
     """Second half kick, new smoothing lengths and the next stable step, in one pass.
 
     After the kick the drift limit sees the speed the next drift starts from. The step is
     a min-reduction (exact in any order, so independent of the thread count). With
     ``half_dt = 0`` (set-up) the kick changes nothing.
     """
-    with_stress = uses_stress(rheo_kind, rheo)
     cell = min(geometry[2], geometry[3])
     dt = np.inf
     for i in prange(n):
         if status[i] != REMOVED:
             clamped_kick(fields, i, half_dt, physics, rheo_kind, rheo)
             fields[ELL, i] = smoothing_length(fields, i, law)
-            dt = min(dt, particle_time_step(fields, i, physics, with_stress, cell))
+            dt = min(dt, particle_time_step(fields, i, physics, stress, cell))
     return dt
 
 
@@ -232,9 +225,9 @@ def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, wall
                    surfaces, geometry, physics, law, rheo_kind, rheo, stress):
     """All rates at the current positions (accelerations, depths, stresses, signal speeds).
 
-    ``stress`` is the rheology's parameters if it has an in-plane stress (:func:`uses_stress`),
-    else None: numba then compiles no stress pass at all (branches on None are pruned at
-    compile time), which keeps the first compilation of a frictional run short.
+    ``stress`` is the rheology's parameters if it has an in-plane stress (Bingham with eq.
+    22), else None: numba then compiles no stress pass at all (branches on None are pruned
+    at compile time), which keeps the first compilation of a frictional run short.
     """
     ell_min = np.inf
     ell_max = 0.0
@@ -361,7 +354,8 @@ def advance(fields, status, n, cell_of, order, source, mirror, kind, wall_distan
             sort_by_cell(fields, status, n, SUPPORT * law[ELL0], cell_of, order)
         evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, wall_distance,
                        surfaces, geometry, physics, law, rheo_kind, rheo, stress)
-        dt = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo, law, geometry)
+        dt = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo, stress, law,
+                         geometry)
         t += step
         steps += 1
         fastest = update_status(fields, status, n)
