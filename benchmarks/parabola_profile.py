@@ -7,9 +7,9 @@ chunks of simulated time and prints, per chunk, the wall time per step and, at i
 - the smoothing lengths over their starting value (percentiles);
 - neighbours per particle: partners within the support of either particle (the pairs the
   engine evaluates), and within the particle's own support only;
-- candidates per particle: the particles the engine's search visits (its cells' runs and the
-  wide list), each tested on r**2;
-- the particles on the wide list and the median depth over its starting value.
+- candidates per particle: the particles in the cells the engine's search visits (those
+  within its own support), each tested on r**2;
+- the median depth over its starting value.
 
     python benchmarks/parabola_profile.py               # 2 threads, 5 s chunks
     python benchmarks/parabola_profile.py --threads 1 --chunk 10
@@ -25,7 +25,7 @@ from landlab import RasterModelGrid
 
 from landlab_sphflow import Frictional, SPHRunout
 from landlab_sphflow.particles import ELL, H, REMOVED, VX, VY, X, Y
-from landlab_sphflow.sph.neighbours import bin_particles, pair_window, split_wide
+from landlab_sphflow.sph.neighbours import bin_particles, search_window
 
 from parabola_vs_avaframe import (
     RELEASE_X, RELEASE_Y, TAN_DELTA, parabola, release_thickness, warm_up,
@@ -42,11 +42,10 @@ def pair_counts(fields, status, n):
     for i in range(n):
         if live[i]:
             ell_min = min(ell_min, fields[ELL, i])
-    binned, wide = split_wide(fields[ELL], status, n, n, ell_min)
-    cell_of = np.empty(n, np.int64)
-    order = np.empty(n, np.int64)
-    grid, cell_start, cell_ell = bin_particles(fields[X], fields[Y], fields[ELL], n, binned,
-                                               2.0 * ell_min, cell_of, order)
+    cell_of = np.empty(n, np.int32)
+    order = np.empty(n, np.int32)
+    grid, cell_start = bin_particles(fields[X], fields[Y], status, n, 2.0 * ell_min, cell_of,
+                                     order)
     n_cols = int(grid[3])
     either = np.zeros(n, np.int64)
     own = np.zeros(n, np.int64)
@@ -54,12 +53,11 @@ def pair_counts(fields, status, n):
     for i in range(n):
         if not live[i]:
             continue
-        row_lo, row_hi, col_lo, col_hi = pair_window(fields[X, i], fields[Y, i],
-                                                     fields[ELL, i], grid, cell_ell)
+        row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i],
+                                                       2.0 * fields[ELL, i], grid)
         for row in range(row_lo, row_hi + 1):
             first = row * n_cols
             candidates[i] += cell_start[first + col_hi + 1] - cell_start[first + col_lo]
-        candidates[i] += len(wide)
         for j in range(n):  # exact counts, all pairs (a diagnostic, not the engine)
             if not live[j]:
                 continue
@@ -69,7 +67,7 @@ def pair_counts(fields, status, n):
                 either[i] += 1
             if d2 < 4.0 * fields[ELL, i] ** 2:
                 own[i] += 1
-    return either, own, candidates, len(wide)
+    return either, own, candidates
 
 
 def build(threads):
@@ -102,7 +100,7 @@ def main(argv=None):
     h0 = float(np.median(s.row(H)))
     print(f"{s.n} particles, ell0 {ell0:.2f} m, {args.threads} thread(s)")
     print(f"{'t s':>6} {'steps':>5} {'ms/step':>7} | {'ell/ell0 p50 p90 p99 max':>24} | "
-          f"{'pairs mean p99':>14} {'own':>5} | {'cand. mean p90':>14} {'wide':>4} "
+          f"{'pairs mean p99':>14} {'own':>5} | {'cand. mean p90':>14} "
           f"{'h/h0':>5} {'v max':>5}")
     wall = 0.0
     t_end = 0.0
@@ -116,14 +114,14 @@ def main(argv=None):
         steps = sim.n_steps - steps_before
         f = s.fields
         live = s.live
-        either, own, candidates, n_wide = pair_counts(f, s.status, s.n)
+        either, own, candidates = pair_counts(f, s.status, s.n)
         ratio = f[ELL, : s.n][live] / ell0
         p = np.percentile(ratio, [50, 90, 99])
         print(f"{sim.time:6.1f} {steps:5d} {1e3 * elapsed / max(steps, 1):7.1f} | "
               f"{p[0]:5.2f} {p[1]:5.2f} {p[2]:5.2f} {ratio.max():5.1f} | "
               f"{either[live].mean():6.1f} {np.percentile(either[live], 99):6.0f} "
               f"{own[live].mean():5.1f} | {candidates[live].mean():6.0f} "
-              f"{np.percentile(candidates[live], 90):6.0f} {n_wide:4d} "
+              f"{np.percentile(candidates[live], 90):6.0f} "
               f"{np.median(f[H, : s.n][live]) / h0:5.2f} "
               f"{np.hypot(f[VX, : s.n][live], f[VY, : s.n][live]).max():5.1f}", flush=True)
     print(f"whole event: {sim.n_steps} steps, {sim.time:.1f} s simulated, {wall:.1f} s wall "

@@ -25,6 +25,8 @@ REMOVED = 2
 
 GHOST_FACTOR = 4
 """Columns reserved per real particle: itself and its up to three mirror ghosts."""
+PARTNERS_PER_PARTICLE = 28
+"""Partner-list slots first allocated per real particle (the engine grows them if needed)."""
 
 
 class ParticleState:
@@ -53,10 +55,18 @@ class ParticleState:
         self.fields[HWREL, :n] = saturation
         self.fields[PID, :n] = np.arange(n)
         self.status = np.full(self.fields.shape[1], FLOWING, dtype=np.int8)
-        self.cell_of = np.zeros(self.fields.shape[1], dtype=np.int64)
-        self.order = np.zeros(self.fields.shape[1], dtype=np.int64)
-        self.ghost_source = np.zeros(self.fields.shape[1], dtype=np.int64)
-        self.ghost_mirror = np.zeros(self.fields.shape[1], dtype=np.int8)
+        columns = self.fields.shape[1]
+        self.cell_of = np.zeros(columns, dtype=np.int32)
+        self.order = np.zeros(columns, dtype=np.int32)
+        self.ghost_source = np.zeros(columns, dtype=np.int32)
+        self.ghost_mirror = np.zeros(columns, dtype=np.int8)
+        # partner lists (see sph.neighbours): counts, first slots, entries; reverse lists
+        self.pair_count = np.zeros(columns, dtype=np.int32)
+        self.pair_start = np.zeros(columns + 1, dtype=np.int64)
+        self.partners = np.zeros(PARTNERS_PER_PARTICLE * columns // GHOST_FACTOR,
+                                 dtype=np.int32)
+        self.reverse_start = np.zeros(n + 1, dtype=np.int64)
+        self.reverse = np.zeros(max(n // 8, 16), dtype=np.int32)
 
     def row(self, index):
         """View of one field for the real particles (in the engine's current order)."""

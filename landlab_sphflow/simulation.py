@@ -104,10 +104,11 @@ class Simulation:
         if s.n == 0:
             return math.inf
         t = self.terrain
-        evaluate_rates(
+        s.partners, s.reverse = evaluate_rates(
             s.fields, s.status, s.n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
-            t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics, self.law,
-            self.rheo_kind, self.rheo, self.stress,
+            s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind,
+            t.wall_distance, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind,
+            self.rheo, self.stress,
         )
         return finish_step(s.fields, s.status, s.n, 0.0, self.physics, self.rheo_kind,
                            self.rheo, self.stress, self.law, t.geometry)
@@ -130,10 +131,12 @@ class Simulation:
             if chunk <= 0:
                 break
             t_before = self.time
-            self.time, self._dt, steps, outflow, self.at_rest = advance(
+            (self.time, self._dt, steps, outflow, self.at_rest, s.partners,
+             s.reverse) = advance(
                 s.fields, s.status, s.n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
-                t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics, self.law,
-                self.rheo_kind, self.rheo, self.stress, self.time, t_end, self._dt, chunk,
+                s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind,
+                t.wall_distance, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind,
+                self.rheo, self.stress, self.time, t_end, self._dt, chunk,
                 self._scratch_volume, self._scratch_momentum, self.peak_depth,
                 self.peak_speed, self.peak_flux, self.arrival, self.touched, stop_at_rest,
                 self.entrainment_coefficient,

@@ -28,12 +28,14 @@ from ..terrain import sample_terrain
 from .boundaries import MIRROR_X, MIRROR_Y, apply_boundaries, make_ghosts
 from .entrainment import entrain
 from .kernels import SUPPORT
-from .neighbours import bin_particles, pair_window, sort_by_cell, split_wide
+from .neighbours import (
+    bin_particles, partner_capacity, partner_index, reverse_partners, sort_by_cell,
+)
 from .rates import (
-    PAIR_FASTMATH, artificial_viscosity_pair, bingham_depth_averaged_stress, depth_by_summation,
-    normal_gravity, pair_kernel, pore_pressure_decay, pore_pressure_limit,
-    pressure_coefficient, pressure_pair,
-    signal_speed, slope_gravity, stress_pair, velocity_gradient, wave_speed,
+    PAIR_FASTMATH, artificial_viscosity_pair, bingham_depth_averaged_stress, depth_and_partners,
+    depth_from_reverse, normal_gravity, pair_kernel, pore_pressure_decay, pore_pressure_limit,
+    pressure_coefficient, pressure_pair, signal_speed, slope_gravity, stress_pair,
+    velocity_gradient, wave_speed,
 )
 
 # physics: array of scalars passed to the engine
@@ -108,9 +110,9 @@ def sync_ghosts(fields, n, n_total, source, mirror, rows):
 @njit(cache=True, inline="always")
 def pair_terms(fields, i, j, stress, rho):
     """Acceleration of i from its pair with j (pressure, viscosity, stress) and their signal
-    speed; zeros beyond both supports. The stress term only if ``stress`` is not None."""
-    r, _, dw = pair_kernel(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j],
-                           fields[ELL, i], fields[ELL, j])
+    speed. The stress term only if ``stress`` is not None."""
+    r, dw = pair_kernel(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j],
+                        fields[ELL, i], fields[ELL, j])
     if r <= 0.0 or dw == 0.0:
         return 0.0, 0.0, 0.0
     xij = fields[X, i] - fields[X, j]
@@ -142,31 +144,26 @@ def pair_terms(fields, i, j, stress, rho):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, stress, rho):
+def pair_forces(fields, status, n, start, count, partners, reverse_start, reverse, stress, rho):
     """Add the pair terms (pressure, artificial viscosity, stress) to the accelerations.
 
-    Partners come from the cells around the particle and from the list of wide particles
-    (see :func:`~landlab_sphflow.sph.neighbours.split_wide`). Also records each particle's
-    largest pair signal speed (row ``SIGNAL``) for the CFL step.
+    Partners come from each particle's list and its reverse list (see
+    :mod:`~landlab_sphflow.sph.neighbours`). Also records each particle's largest pair
+    signal speed (row ``SIGNAL``) for the CFL step.
     """
-    grid_cols = int(grid[3])
     for i in prange(n):
         if status[i] == REMOVED:
             continue
-        row_lo, row_hi, col_lo, col_hi = pair_window(fields[X, i], fields[Y, i],
-                                                     fields[ELL, i], grid, cell_ell)
         ax = 0.0
         ay = 0.0
         signal = 0.0
-        for row in range(row_lo, row_hi + 1):
-            first = row * grid_cols  # a row of cells is one run of ``order``
-            for k in range(cell_start[first + col_lo], cell_start[first + col_hi + 1]):
-                px, py, pair_signal = pair_terms(fields, i, order[k], stress, rho)
-                ax += px
-                ay += py
-                signal = max(signal, pair_signal)
-        for j in wide:
-            px, py, pair_signal = pair_terms(fields, i, j, stress, rho)
+        for k in range(start[i], start[i] + count[i]):
+            px, py, pair_signal = pair_terms(fields, i, partner_index(partners[k]), stress, rho)
+            ax += px
+            ay += py
+            signal = max(signal, pair_signal)
+        for k in range(reverse_start[i], reverse_start[i + 1]):
+            px, py, pair_signal = pair_terms(fields, i, reverse[k], stress, rho)
             ax += px
             ay += py
             signal = max(signal, pair_signal)
@@ -221,41 +218,72 @@ def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, stress, la
 
 
 @njit(cache=True)
-def evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, wall_distance,
-                   surfaces, geometry, physics, law, rheo_kind, rheo, stress):
+def find_pairs_and_depth(fields, status, n, n_total, cell_of, order, source, count, start,
+                         partners, reverse_start, reverse):
+    """Bin the particles, list every particle's partners and sum the depths.
+
+    Returns the ``partners`` and ``reverse`` arrays, new larger ones when the lists
+    outgrew them (the only allocations of a step, and rare).
+    """
+    ell_min = np.inf
+    for i in range(n):
+        if status[i] != REMOVED:
+            ell_min = min(ell_min, fields[ELL, i])
+    grid, cell_start = bin_particles(fields[X], fields[Y], status, n_total, SUPPORT * ell_min,
+                                     cell_of, order)
+    fresh = False
+    while True:
+        slots = partner_capacity(count, start, n, n_total, source, fresh)
+        if slots > len(partners):
+            partners = np.empty(slots + slots // 4, dtype=np.int32)
+        overflow = depth_and_partners(n_total, fields[X], fields[Y], fields[VOL], fields[ELL],
+                                      fields[H], status, order, cell_start, grid, start,
+                                      count, partners)
+        if overflow == 0:
+            break
+        fresh = True  # the counts are now those at these positions: the next pass fits
+    reverse = reverse_partners(n, n_total, fields[ELL], status, start, count, partners,
+                               reverse_start, reverse)
+    depth_from_reverse(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
+                       reverse_start, reverse)
+    return partners, reverse
+
+
+@njit(cache=True)
+def evaluate_rates(fields, status, n, cell_of, order, source, mirror, count, start, partners,
+                   reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics,
+                   law, rheo_kind, rheo, stress):
     """All rates at the current positions (accelerations, depths, stresses, signal speeds).
 
     ``stress`` is the rheology's parameters if it has an in-plane stress (Bingham with eq.
     22), else None: numba then compiles no stress pass at all (branches on None are pruned
     at compile time), which keeps the first compilation of a frictional run short.
+    Returns the ``partners`` and ``reverse`` arrays (see :func:`find_pairs_and_depth`).
     """
-    ell_min = np.inf
     ell_max = 0.0
     for i in range(n):
         if status[i] != REMOVED:
-            ell_min = min(ell_min, fields[ELL, i])
             ell_max = max(ell_max, fields[ELL, i])
     if ell_max == 0.0:
-        return
+        return partners, reverse
     n_ghosts = make_ghosts(fields, status, n, kind, wall_distance, geometry, 2.0 * ell_max,
                            source, mirror)
     n_total = n + n_ghosts
-    binned, wide = split_wide(fields[ELL], status, n, n_total, ell_min)
-    grid, cell_start, cell_ell = bin_particles(
-        fields[X], fields[Y], fields[ELL], n_total, binned, SUPPORT * ell_min, cell_of, order,
-    )
-    depth_by_summation(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
-                       status, order, cell_start, grid, cell_ell, wide)
+    partners, reverse = find_pairs_and_depth(fields, status, n, n_total, cell_of, order,
+                                             source, count, start, partners, reverse_start,
+                                             reverse)
     terrain_terms(fields, status, n, surfaces, geometry, physics, rheo_kind)
     sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
     if stress is not None:
         velocity_gradient(n, fields[X], fields[Y], fields[VX], fields[VY], fields[VOL],
-                          fields[H], fields[ELL], status, order, cell_start, grid, cell_ell,
-                          wide, fields[DUDX], fields[DUDY], fields[DVDX], fields[DVDY])
+                          fields[H], fields[ELL], status, start, count, partners,
+                          reverse_start, reverse, fields[DUDX], fields[DUDY], fields[DVDX],
+                          fields[DVDY])
         bingham_stresses(fields, status, n, stress)
         sync_ghosts(fields, n, n_total, source, mirror, (SXX, SXY, SYY))
-    pair_forces(fields, status, n, order, cell_start, grid, cell_ell, wide, stress,
+    pair_forces(fields, status, n, start, count, partners, reverse_start, reverse, stress,
                 physics[RHO])
+    return partners, reverse
 
 
 @njit(cache=True, inline="always")
@@ -322,9 +350,10 @@ def freeze(fields, status, n):
 
 
 @njit(cache=True)
-def advance(fields, status, n, cell_of, order, source, mirror, kind, wall_distance, surfaces,
-            geometry, physics, law, rheo_kind, rheo, stress, t, t_end, dt, max_steps, acc_volume,
-            acc_momentum, peak_depth, peak_speed, peak_flux, arrival, touched, stop_at_rest,
+def advance(fields, status, n, cell_of, order, source, mirror, count, start, partners,
+            reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
+            rheo_kind, rheo, stress, t, t_end, dt, max_steps, acc_volume, acc_momentum,
+            peak_depth, peak_speed, peak_flux, arrival, touched, stop_at_rest,
             entrainment_coefficient, erodible_volume, eroded_volume):
     """Step until ``t_end``, ``max_steps`` steps or no particles are left.
 
@@ -332,7 +361,8 @@ def advance(fields, status, n, cell_of, order, source, mirror, kind, wall_distan
     ``physics[REST_SPEED]`` (the mass is then frozen at rest); otherwise a mass at rest keeps
     being stepped, held exactly by the friction clamp. Expects the rates of the current state
     to be evaluated (``dt`` is the stable step they gave). Returns
-    ``(t, dt, steps, outflow, at_rest)``, ``at_rest`` true when every particle rests; ``dt``
+    ``(t, dt, steps, outflow, at_rest, partners, reverse)``, ``at_rest`` true when every
+    particle rests, the last two the pair-list arrays (new ones if they grew); ``dt``
     is NaN if a particle position became non-finite (the state is then left as it is).
     With ``entrainment_coefficient`` > 0 the particles erode the bed after each drift
     (:func:`~landlab_sphflow.sph.entrainment.entrain`), booked per node in ``eroded_volume``.
@@ -346,14 +376,16 @@ def advance(fields, status, n, cell_of, order, source, mirror, kind, wall_distan
         removed, invalid = apply_boundaries(fields, status, n, kind, geometry)
         outflow += removed
         if invalid > 0:
-            return t, np.nan, steps, outflow, False
+            return t, np.nan, steps, outflow, False, partners, reverse
         if entrainment_coefficient > 0.0:
             entrain(fields, status, n, kind, geometry, step, entrainment_coefficient,
                     erodible_volume, eroded_volume)
         if steps % SORT_INTERVAL == 0:
-            sort_by_cell(fields, status, n, SUPPORT * law[ELL0], cell_of, order)
-        evaluate_rates(fields, status, n, cell_of, order, source, mirror, kind, wall_distance,
-                       surfaces, geometry, physics, law, rheo_kind, rheo, stress)
+            sort_by_cell(fields, status, n, SUPPORT * law[ELL0], cell_of, order, count)
+        partners, reverse = evaluate_rates(
+            fields, status, n, cell_of, order, source, mirror, count, start, partners,
+            reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
+            rheo_kind, rheo, stress)
         dt = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo, stress, law,
                          geometry)
         t += step
@@ -367,4 +399,4 @@ def advance(fields, status, n, cell_of, order, source, mirror, kind, wall_distan
         at_rest = fastest == 0.0
         if (stop_at_rest and at_rest) or not np.isfinite(dt):
             break
-    return t, dt, steps, outflow, at_rest
+    return t, dt, steps, outflow, at_rest, partners, reverse

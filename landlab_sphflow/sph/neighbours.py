@@ -1,57 +1,61 @@
-"""Cell linked lists by counting sort.
+"""Cell linked lists by counting sort, and each particle's list of pair partners.
 
 Particles are binned into square cells of side ``cell_size`` over the bounding box of the
 live particles only, so the cost follows the flow and not the raster. ``order`` lists
 particle indices cell by cell, row by row of cells; the particles of cell ``c`` are
 ``order[cell_start[c]:cell_start[c + 1]]``, and a run of cells along a row is one run of
-``order``. With variable smoothing lengths a pair interacts if either support covers the
-other particle; a particle searches the window of cells that its pairs' supports overlap
-(:func:`pair_window`), the engine's cells being one support of the smallest smoothing
-length wide, and the few widest particles, kept out of the cells, through a list
-(:func:`split_wide`). The binning is serial and deterministic, so the neighbour order (and
-every floating-point sum over it) does not depend on the number of threads.
+``order``. The engine's cells are one support of the smallest smoothing length wide.
+
+With variable smoothing lengths a pair interacts if either support covers the other
+particle. Each particle searches the cells within its own support only and lists the
+partners it finds there (:func:`partner_capacity` sizes the lists); a partner whose
+support covers it but not the other way round is a *one-sided* entry, stored as
+``-1 - j``. The partners that reach a particle with their support alone come from those
+entries, turned round by :func:`reverse_partners`. Every pair is found exactly, and a
+particle next to a wide one never searches that wide support. The binning and the
+turning round are serial and deterministic, so every list (and every floating-point sum
+over it) is the same whatever the number of threads.
 """
 import math
 
 import numpy as np
 from numba import njit, prange
 
-from ..particles import ELL, REMOVED, X, Y
-from .kernels import SUPPORT
+from ..particles import REMOVED, X, Y
+
+PARTNER_SLACK = 8
+"""A list has room for its last count plus 1/PARTNER_SLACK of it (and two): a list that
+outgrows it makes the pass run again with the new counts."""
 
 
 @njit(cache=True)
-def bin_particles(x, y, ell, n, live, cell_size, cell_of, order):
-    """Sort the first ``n`` particles (those with ``live`` true) into cells.
+def bin_particles(x, y, status, n, cell_size, cell_of, order):
+    """Sort the first ``n`` particles (those not removed) into cells.
 
-    Returns ``(grid, cell_start, cell_ell)`` with ``grid = [x_min, y_min, cell_size, n_cols,
-    n_rows]`` and ``cell_ell`` the largest smoothing length in each cell; ``cell_of[i]`` is
-    set to the cell of particle ``i`` (-1 for dead ones) and ``order`` to the particle
-    indices by cell.
+    Returns ``(grid, cell_start)`` with ``grid = [x_min, y_min, cell_size, n_cols,
+    n_rows]``; ``cell_of[i]`` is set to the cell of particle ``i`` (-1 for removed ones)
+    and ``order`` to the particle indices by cell.
     """
     x_min = np.inf
     y_min = np.inf
     x_max = -np.inf
     y_max = -np.inf
     for i in range(n):
-        if live[i]:
+        if status[i] != REMOVED:
             x_min = min(x_min, x[i])
             x_max = max(x_max, x[i])
             y_min = min(y_min, y[i])
             y_max = max(y_max, y[i])
     if x_min > x_max:
-        return (np.array([0.0, 0.0, cell_size, 1.0, 1.0]), np.zeros(2, dtype=np.int64),
-                np.zeros(1))
+        return np.array([0.0, 0.0, cell_size, 1.0, 1.0]), np.zeros(2, dtype=np.int64)
     n_cols = int((x_max - x_min) / cell_size) + 1
     n_rows = int((y_max - y_min) / cell_size) + 1
     cell_start = np.zeros(n_cols * n_rows + 1, dtype=np.int64)
-    cell_ell = np.zeros(n_cols * n_rows)
     for i in range(n):
-        if live[i]:
+        if status[i] != REMOVED:
             c = int((y[i] - y_min) / cell_size) * n_cols + int((x[i] - x_min) / cell_size)
             cell_of[i] = c
             cell_start[c + 1] += 1
-            cell_ell[c] = max(cell_ell[c], ell[i])
         else:
             cell_of[i] = -1
     for c in range(n_cols * n_rows):
@@ -62,7 +66,7 @@ def bin_particles(x, y, ell, n, live, cell_size, cell_of, order):
         if c >= 0:
             order[fill[c]] = i
             fill[c] += 1
-    return np.array([x_min, y_min, cell_size, n_cols, n_rows]), cell_start, cell_ell
+    return np.array([x_min, y_min, cell_size, n_cols, n_rows]), cell_start
 
 
 @njit(cache=True, inline="always")
@@ -79,98 +83,83 @@ def search_window(x, y, radius, grid):
     row_lo = max(int(math.floor((y - radius - grid[1]) / size)), 0)
     row_hi = min(int(math.floor((y + radius - grid[1]) / size)), n_rows - 1)
     if col_lo > col_hi or row_lo > row_hi:
-        return 0, -1, 0, -1  # no cell within reach (a wide particle away from the cells)
+        return 0, -1, 0, -1
     return row_lo, row_hi, col_lo, col_hi
 
 
 @njit(cache=True, inline="always")
-def pair_window(x, y, ell, grid, cell_ell):
-    """Search window for the pairs of a particle whose support, or its partner's, covers it.
-
-    Starts from the particle's own support and widens it to twice the largest smoothing
-    length found in the window until that no longer grows. A heuristic: smoothing lengths
-    vary smoothly, so a partner with a wider support usually lies near cells that show it;
-    a binned partner whose support reaches the particle from beyond every cell in view is
-    missed (see ``benchmarks/README.md``, "Pair search"); the widest particles are not
-    binned but listed (:func:`split_wide`), so they are never missed.
-    """
-    radius = SUPPORT * ell
-    n_cols = int(grid[3])
-    for _ in range(4):
-        row_lo, row_hi, col_lo, col_hi = search_window(x, y, radius, grid)
-        widest = 0.0
-        for row in range(row_lo, row_hi + 1):
-            for col in range(col_lo, col_hi + 1):
-                widest = max(widest, cell_ell[row * n_cols + col])
-        if SUPPORT * widest <= radius:
-            break
-        radius = SUPPORT * widest
-    return search_window(x, y, radius, grid)
-
-
-WIDE_LIMIT = 64
-"""At most about this many real particles are handled as wide (see :func:`split_wide`)."""
-WIDTH_CLASSES_PER_OCTAVE = 4
+def partner_index(entry):
+    """The particle of a partner-list entry (one-sided entries are stored as ``-1 - j``)."""
+    return entry if entry >= 0 else -1 - entry
 
 
 @njit(cache=True)
-def split_wide(ell, status, n, n_total, ell_min):
-    """Split the live particles into binned ones and a short list of wide ones.
+def partner_capacity(count, start, n, n_total, source, fresh):
+    """Lay out the partner lists: ``start[i]`` is list i's first slot; returns the slots.
 
-    Smoothing lengths are classed in quarter octaves above ``ell_min``; the widest classes
-    that together hold at most ``WIDE_LIMIT`` real particles are wide. Wide particles (and
-    their mirror ghosts) are kept out of the cells and visited by every particle through the
-    list, so their long supports neither widen everyone's search windows nor are missed;
-    the binned ones reach at most the width of the widest binned class. Returns ``(binned,
-    wide)``: a mask over the ``n_total`` columns and the indices of the wide ones.
+    Each list gets its last count with some slack; a ghost (columns from ``n`` on, rebuilt
+    every step) gets the count of its source particle, unless the counts are ``fresh``
+    (just made at the current positions, after a list outgrew its room).
     """
-    n_classes = 32
-    counts = np.zeros(n_classes, dtype=np.int64)
+    start[0] = 0
+    for i in range(n_total):
+        c = count[i] if fresh or i < n else count[source[i]]
+        start[i + 1] = start[i] + c + c // PARTNER_SLACK + 2
+    return start[n_total]
+
+
+@njit(cache=True)
+def reverse_partners(n, n_total, ell, status, start, count, partners, reverse_start, reverse):
+    """For each real particle, the partners whose support alone covers it.
+
+    Turns the one-sided entries of every list round (a particle with the smallest
+    smoothing length has none, so only wider ones are read): particle j's reverse
+    partners are ``reverse[reverse_start[j]:reverse_start[j + 1]]``, in ascending order.
+    Returns the ``reverse`` array, a larger new one if it had too few slots.
+    """
+    ell_min = np.inf
     for i in range(n):
         if status[i] != REMOVED:
-            k = int(WIDTH_CLASSES_PER_OCTAVE * math.log2(ell[i] / ell_min))
-            counts[min(max(k, 0), n_classes - 1)] += 1
-    limit = np.inf
-    above = 0
-    for k in range(n_classes - 1, -1, -1):
-        if above + counts[k] > WIDE_LIMIT:
-            limit = ell_min * 2.0 ** ((k + 1) / WIDTH_CLASSES_PER_OCTAVE)
-            break
-        above += counts[k]
-    if above == 0 or not np.isfinite(limit):
-        limit = np.inf if above == 0 else ell_min
-    binned = np.zeros(n_total, dtype=np.bool_)
-    n_wide = 0
+            ell_min = min(ell_min, ell[i])
+    reverse_start[: n + 1] = 0
     for i in range(n_total):
-        if status[i] != REMOVED:
-            if ell[i] < limit:
-                binned[i] = True
-            else:
-                n_wide += 1
-    wide = np.empty(n_wide, dtype=np.int64)
-    m = 0
-    for i in range(n_total):
-        if status[i] != REMOVED and not binned[i]:
-            wide[m] = i
-            m += 1
-    return binned, wide
+        if status[i] != REMOVED and ell[i] > ell_min:
+            for k in range(start[i], start[i] + count[i]):
+                j = -1 - partners[k]
+                if 0 <= j < n:
+                    reverse_start[j] += 1
+    for j in range(1, n):
+        reverse_start[j] += reverse_start[j - 1]
+    total = reverse_start[n - 1] if n > 0 else 0
+    reverse_start[n] = total
+    if total > len(reverse):
+        reverse = np.empty(total + total // 4 + 16, dtype=np.int32)
+    # filled backwards, each count running down to its list's first slot
+    for i in range(n_total - 1, -1, -1):
+        if status[i] != REMOVED and ell[i] > ell_min:
+            for k in range(start[i] + count[i] - 1, start[i] - 1, -1):
+                j = -1 - partners[k]
+                if 0 <= j < n:
+                    reverse_start[j] -= 1
+                    reverse[reverse_start[j]] = i
+    return reverse
 
 
 @njit(cache=True, parallel=True)
-def sort_by_cell(fields, status, n, cell_size, cell_of, order):
+def sort_by_cell(fields, status, n, cell_size, cell_of, order, count):
     """Reorder the real particles' columns by cell, so that neighbours sit together in memory.
 
-    Particles that left the domain go last. ``cell_of``, ``order`` and the columns
-    ``[n, 2n)`` (ghost space, rebuilt every step) are used as scratch.
+    Particles that left the domain go last; their partner counts move with them.
+    ``cell_of``, ``order`` and the columns ``[n, 2n)`` (ghost space, rebuilt every step)
+    are used as scratch.
     """
-    live = status[:n] != REMOVED
-    grid, cell_start, _ = bin_particles(fields[X], fields[Y], fields[ELL], n, live, cell_size,
-                                        cell_of, order)
+    grid, cell_start = bin_particles(fields[X], fields[Y], status, n, cell_size, cell_of,
+                                     order)
     permutation = cell_of[:n]
     m = cell_start[-1]
     permutation[:m] = order[:m]
     for i in range(n):
-        if not live[i]:
+        if status[i] == REMOVED:
             permutation[m] = i
             m += 1
     for r in prange(fields.shape[0]):
@@ -182,3 +171,7 @@ def sort_by_cell(fields, status, n, cell_size, cell_of, order):
         status[n + k] = status[permutation[k]]
     for k in range(n):
         status[k] = status[n + k]
+    for k in range(n):
+        order[k] = count[permutation[k]]
+    for k in range(n):
+        count[k] = order[k]

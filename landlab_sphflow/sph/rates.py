@@ -7,7 +7,8 @@ terrain slope and g_n = c**2 (g + v^T H(Z) v) the normal stress per unit vertica
 and density, the curvature part being the centripetal V**2/R term of section 2.
 
 All pair terms use the symmetrised kernel W_IJ = (W(r, l_I) + W(r, l_J)) / 2, so the sums
-are gathers over neighbours that conserve momentum pairwise.
+are gathers over neighbours that conserve momentum pairwise. The depth pass finds the pairs
+(and lists them, see :mod:`.neighbours`); the later passes run over the lists.
 """
 import math
 
@@ -15,7 +16,7 @@ from numba import njit, prange
 
 from .kernels import SUPPORT, kernel_dw, kernel_w
 from ..particles import REMOVED
-from .neighbours import pair_window
+from .neighbours import partner_index, search_window
 
 PAIR_FASTMATH = {"arcp", "contract"}
 """LLVM may use reciprocals and fused multiply-adds in the pair loops (same code on every
@@ -100,57 +101,93 @@ def stress_pair(sxx_i, sxy_i, syy_i, sxx_j, sxy_j, syy_j, h_i, h_j, v_j, rho, dw
 
 
 @njit(cache=True, inline="always")
-def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j):
-    """Return ``(r, W_IJ, dW/dr_IJ)`` of the symmetrised kernel for one pair.
+def symmetric_w(r, ell_i, ell_j):
+    """W_IJ = (W(r, l_I) + W(r, l_J)) / 2; one evaluation when the lengths are equal (most
+    pairs: smoothing lengths sit at their floor)."""
+    if ell_i == ell_j:
+        return kernel_w(r, ell_i)
+    return 0.5 * (kernel_w(r, ell_i) + kernel_w(r, ell_j))
 
-    Pairs beyond both supports (most candidates of a cell search) return zeros before any
-    square root or kernel is evaluated.
-    """
+
+@njit(cache=True, inline="always")
+def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j):
+    """Return ``(r, dW/dr_IJ)`` of the symmetrised kernel for a listed pair."""
     dx = x_i - x_j
     dy = y_i - y_j
-    r2 = dx * dx + dy * dy
-    reach = SUPPORT * max(ell_i, ell_j)
-    if r2 >= reach * reach:
-        return reach, 0.0, 0.0
-    r = math.sqrt(r2)
-    if ell_i == ell_j:  # most pairs (smoothing lengths sit at their floor): one evaluation
-        return r, kernel_w(r, ell_i), kernel_dw(r, ell_i)
-    w = 0.5 * (kernel_w(r, ell_i) + kernel_w(r, ell_j))
-    dw = 0.5 * (kernel_dw(r, ell_i) + kernel_dw(r, ell_j))
-    return r, w, dw
+    r = math.sqrt(dx * dx + dy * dy)
+    if ell_i == ell_j:
+        return r, kernel_dw(r, ell_i)
+    return r, 0.5 * (kernel_dw(r, ell_i) + kernel_dw(r, ell_j))
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def depth_by_summation(n_real, x, y, volume, ell, h, status, order, cell_start, grid, cell_ell,
-                       wide):
-    """Depth by SPH summation, h_I = sum_J V_J W_IJ (the paper's form after eq. 50).
+def depth_and_partners(n_total, x, y, volume, ell, h, status, order, cell_start, grid,
+                       start, count, partners):
+    """Depth by SPH summation over the own support, and the partner lists, in one pass.
 
-    Gathers over real and ghost particles, from the cells around each particle and from the
-    list of wide particles; writes ``h[:n_real]``.
+    h_I = sum_J V_J W_IJ (the paper's form after eq. 50) over the particles within the
+    support of I (itself included); the partners whose support alone covers I are added by
+    :func:`depth_from_reverse`. Each particle, ghosts included, lists its partners (not
+    itself) in the slots from ``start[i]``, one-sided ones (beyond the partner's support)
+    as ``-1 - j``, and ``count[i]`` is set to their number. Returns the number of lists
+    that did not fit their slots (then only their first slots are written).
     """
     grid_cols = int(grid[3])
-    for i in prange(n_real):
+    overflow = 0
+    for i in prange(n_total):
         if status[i] == REMOVED:
+            count[i] = 0
             continue
-        row_lo, row_hi, col_lo, col_hi = pair_window(x[i], y[i], ell[i], grid, cell_ell)
+        x_i = x[i]
+        y_i = y[i]
+        ell_i = ell[i]
+        reach = SUPPORT * ell_i
+        row_lo, row_hi, col_lo, col_hi = search_window(x_i, y_i, reach, grid)
+        first_slot = start[i]
+        room = start[i + 1] - first_slot
+        found = 0
         acc = 0.0
         for row in range(row_lo, row_hi + 1):
             first = row * grid_cols  # a row of cells is one run of ``order``
             for k in range(cell_start[first + col_lo], cell_start[first + col_hi + 1]):
                 j = order[k]
-                _, w, _ = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
-                acc += volume[j] * w
-        for j in wide:
-            _, w, _ = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
-            acc += volume[j] * w
+                dx = x_i - x[j]
+                dy = y_i - y[j]
+                r2 = dx * dx + dy * dy
+                if r2 >= reach * reach:
+                    continue
+                ell_j = ell[j]
+                acc += volume[j] * symmetric_w(math.sqrt(r2), ell_i, ell_j)
+                if j != i:
+                    if found < room:
+                        reach_j = SUPPORT * ell_j
+                        partners[first_slot + found] = j if r2 < reach_j * reach_j else -1 - j
+                    found += 1
         h[i] = acc
+        count[i] = found
+        if found > room:
+            overflow += 1
+    return overflow
+
+
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
+def depth_from_reverse(n_real, x, y, volume, ell, h, reverse_start, reverse):
+    """Add to h_I the partners whose support alone covers I (see :func:`depth_and_partners`)."""
+    for i in prange(n_real):
+        acc = 0.0
+        for k in range(reverse_start[i], reverse_start[i + 1]):
+            j = reverse[k]
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            acc += volume[j] * symmetric_w(math.sqrt(dx * dx + dy * dy), ell[i], ell[j])
+        h[i] += acc
 
 
 @njit(cache=True, inline="always")
 def velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i, j):
     """Contribution of J to grad v_I: (V_J/h_J)(v_J - v_I) (x) grad W_IJ, as (du/dx, du/dy,
     dv/dx, dv/dy)."""
-    r, _, dw = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
+    r, dw = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
     if r <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
     s = volume[j] / h[j] * dw / r
@@ -162,29 +199,26 @@ def velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i, j):
 
 
 @njit(cache=True, parallel=True)
-def velocity_gradient(n_real, x, y, vx, vy, volume, h, ell, status, order, cell_start, grid,
-                      cell_ell, wide, dudx, dudy, dvdx, dvdy):
+def velocity_gradient(n_real, x, y, vx, vy, volume, h, ell, status, start, count, partners,
+                      reverse_start, reverse, dudx, dudy, dvdx, dvdy):
     """SPH velocity gradient, grad v_I = sum_J (V_J/h_J)(v_J - v_I) (x) grad W_IJ (eq. 24)."""
-    grid_cols = int(grid[3])
     for i in prange(n_real):
         if status[i] == REMOVED:
             continue
-        row_lo, row_hi, col_lo, col_hi = pair_window(x[i], y[i], ell[i], grid, cell_ell)
         a = 0.0
         b = 0.0
         e = 0.0
         f = 0.0
-        for row in range(row_lo, row_hi + 1):
-            first = row * grid_cols  # a row of cells is one run of ``order``
-            for k in range(cell_start[first + col_lo], cell_start[first + col_hi + 1]):
-                ga, gb, ge, gf = velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i,
-                                                        order[k])
-                a += ga
-                b += gb
-                e += ge
-                f += gf
-        for j in wide:
-            ga, gb, ge, gf = velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i, j)
+        for k in range(start[i], start[i] + count[i]):
+            ga, gb, ge, gf = velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i,
+                                                    partner_index(partners[k]))
+            a += ga
+            b += gb
+            e += ge
+            f += gf
+        for k in range(reverse_start[i], reverse_start[i + 1]):
+            ga, gb, ge, gf = velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i,
+                                                    reverse[k])
             a += ga
             b += gb
             e += ge
