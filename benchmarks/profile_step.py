@@ -14,12 +14,13 @@ import numba
 import numpy as np
 
 from landlab_sphflow.mapping import observe
-from landlab_sphflow.particles import ELL, REMOVED
+from landlab_sphflow.particles import ELL, REMOVED, H, VOL, X, Y
 from landlab_sphflow.rheology import FRICTIONAL
 from landlab_sphflow.sph import integrator as eng
 from landlab_sphflow.sph.boundaries import apply_boundaries, make_ghosts
-from landlab_sphflow.sph.neighbours import bin_particles, split_wide
-from landlab_sphflow.sph.rates import depth_by_summation
+from landlab_sphflow.sph.kernels import SUPPORT
+from landlab_sphflow.sph.neighbours import bin_particles, partner_capacity, reverse_partners
+from landlab_sphflow.sph.rates import depth_and_partners, depth_from_reverse
 
 from throughput import case
 
@@ -27,43 +28,64 @@ REPEATS = 20
 
 
 def stages(sim):
-    """(name, callable) for each stage of a step, on the simulation's live state."""
+    """(name, callable) for each stage of a step, on the simulation's live state.
+
+    The pair search is split the way :func:`~landlab_sphflow.sph.integrator.
+    find_pairs_and_depth` runs it: bin, own-support search with depth and partner lists,
+    reverse lists, the reverse half of the depth.
+    """
     s = sim.state
     t = sim.terrain
     f, st, n = s.fields, s.status, s.n
-    binned = {}
+    shared = {}
 
     def ghosts():
         live = st[:n] != REMOVED
         reach = 2.0 * f[ELL, :n][live].max()
-        binned["n_total"] = n + make_ghosts(f, st, n, t.kind, t.wall_distance, t.geometry,
+        shared["n_total"] = n + make_ghosts(f, st, n, t.kind, t.wall_distance, t.geometry,
                                             reach, s.ghost_source, s.ghost_mirror)
 
     def bins():
         live = st[:n] != REMOVED
-        ell_min = f[ELL, :n][live].min()
-        binned_mask, wide = split_wide(f[ELL], st, n, binned["n_total"], ell_min)
-        binned["wide"] = wide
-        binned["cells"] = bin_particles(f[0], f[1], f[ELL], binned["n_total"], binned_mask,
-                                        2.0 * ell_min, s.cell_of, s.order)
+        cell = SUPPORT * f[ELL, :n][live].min()
+        shared["cells"] = bin_particles(f[X], f[Y], st, shared["n_total"], cell, s.cell_of,
+                                        s.order)
 
-    def depth():
-        grid, cell_start, cell_ell = binned["cells"]
-        depth_by_summation(n, f[0], f[1], f[4], f[ELL], f[5], st, s.order, cell_start, grid,
-                           cell_ell, binned["wide"])
+    def own_search():
+        grid, cell_start = shared["cells"]
+        n_total = shared["n_total"]
+        fresh = False
+        while True:  # as the engine: a list that outgrew its room makes the pass run again
+            slots = partner_capacity(s.pair_count, s.pair_start, n, n_total, s.ghost_source,
+                                     fresh)
+            if slots > len(s.partners):
+                s.partners = np.empty(slots + slots // 4, dtype=np.int32)
+            if depth_and_partners(n_total, f[X], f[Y], f[VOL], f[ELL], f[H], st, s.order,
+                                  cell_start, grid, s.pair_start, s.pair_count,
+                                  s.partners) == 0:
+                break
+            fresh = True
+
+    def reverse():
+        s.reverse = reverse_partners(n, shared["n_total"], f[ELL], st, s.pair_start,
+                                     s.pair_count, s.partners, s.reverse_start, s.reverse)
+
+    def reverse_depth():
+        depth_from_reverse(n, f[X], f[Y], f[VOL], f[ELL], f[H], s.reverse_start, s.reverse)
 
     def forces():
-        grid, cell_start, cell_ell = binned["cells"]
-        eng.pair_forces(f, st, n, s.order, cell_start, grid, cell_ell, binned["wide"],
-                        sim.stress, sim.physics[eng.RHO])
+        eng.pair_forces(f, st, n, s.pair_start, s.pair_count, s.partners, s.reverse_start,
+                        s.reverse, sim.stress, sim.physics[eng.RHO])
 
     return [
         ("kick and drift", lambda: eng.kick_and_drift(f, st, n, 0.0, sim.physics,
                                                       sim.rheo_kind, sim.rheo)),
         ("boundaries", lambda: apply_boundaries(f, st, n, t.kind, t.geometry)),
         ("ghosts", ghosts),
-        ("wide list + bin", bins),
-        ("depth summation", depth),
+        ("bin", bins),
+        ("search + depth", own_search),
+        ("reverse lists", reverse),
+        ("reverse depth", reverse_depth),
         ("terrain terms", lambda: eng.terrain_terms(f, st, n, t.surfaces, t.geometry,
                                                     sim.physics, sim.rheo_kind)),
         ("pair forces", forces),

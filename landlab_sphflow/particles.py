@@ -7,6 +7,8 @@ then, for memory locality; row ``PID`` keeps each particle's original index. ``s
 says whether a particle flows, rests or has left the domain (its volume is then in the
 outflow ledger).
 """
+import mmap
+
 import numpy as np
 import xarray as xr
 
@@ -29,6 +31,20 @@ PARTNERS_PER_PARTICLE = 28
 """Partner-list slots first allocated per real particle (the engine grows them if needed)."""
 
 
+def lazy_zeros(shape, dtype):
+    """A zeroed array whose pages cost memory only once written.
+
+    numpy asks the kernel for 2 MiB pages on large arrays, so a few written columns of a
+    row would make megabytes of the untouched ghost columns around them resident. An
+    anonymous mapping with normal pages keeps resident only what the engine writes.
+    """
+    dtype = np.dtype(dtype)
+    buffer = mmap.mmap(-1, max(int(np.prod(shape)) * dtype.itemsize, 1))
+    if hasattr(mmap, "MADV_NOHUGEPAGE"):  # Linux; elsewhere there are no such pages
+        buffer.madvise(mmap.MADV_NOHUGEPAGE)
+    return np.frombuffer(buffer, dtype=dtype, count=int(np.prod(shape))).reshape(shape)
+
+
 class ParticleState:
     """The particles of one run.
 
@@ -47,24 +63,23 @@ class ParticleState:
     def __init__(self, x, y, volume, smoothing_length, saturation=0.0):
         n = len(x)
         self.n = n
-        self.fields = np.zeros((N_FIELDS, max(GHOST_FACTOR * n, 1)), dtype=np.float64)
+        columns = max(GHOST_FACTOR * n, 1)
+        self.fields = lazy_zeros((N_FIELDS, columns), np.float64)
         self.fields[X, :n] = x
         self.fields[Y, :n] = y
         self.fields[VOL, :n] = volume
         self.fields[ELL, :n] = smoothing_length
         self.fields[HWREL, :n] = saturation
         self.fields[PID, :n] = np.arange(n)
-        self.status = np.full(self.fields.shape[1], FLOWING, dtype=np.int8)
-        columns = self.fields.shape[1]
-        self.cell_of = np.zeros(columns, dtype=np.int32)
-        self.order = np.zeros(columns, dtype=np.int32)
-        self.ghost_source = np.zeros(columns, dtype=np.int32)
-        self.ghost_mirror = np.zeros(columns, dtype=np.int8)
+        self.status = lazy_zeros(columns, np.int8)  # FLOWING
+        self.cell_of = lazy_zeros(columns, np.int32)
+        self.order = lazy_zeros(columns, np.int32)
+        self.ghost_source = lazy_zeros(columns, np.int32)
+        self.ghost_mirror = lazy_zeros(columns, np.int8)
         # partner lists (see sph.neighbours): counts, first slots, entries; reverse lists
-        self.pair_count = np.zeros(columns, dtype=np.int32)
-        self.pair_start = np.zeros(columns + 1, dtype=np.int64)
-        self.partners = np.zeros(PARTNERS_PER_PARTICLE * columns // GHOST_FACTOR,
-                                 dtype=np.int32)
+        self.pair_count = lazy_zeros(columns, np.int32)
+        self.pair_start = lazy_zeros(columns + 1, np.int64)
+        self.partners = lazy_zeros(PARTNERS_PER_PARTICLE * columns // GHOST_FACTOR, np.int32)
         self.reverse_start = np.zeros(n + 1, dtype=np.int64)
         self.reverse = np.zeros(max(n // 8, 16), dtype=np.int32)
 

@@ -150,8 +150,9 @@ def sort_by_cell(fields, status, n, cell_size, cell_of, order, count):
     """Reorder the real particles' columns by cell, so that neighbours sit together in memory.
 
     Particles that left the domain go last; their partner counts move with them.
-    ``cell_of``, ``order`` and the columns ``[n, 2n)`` (ghost space, rebuilt every step)
-    are used as scratch.
+    ``cell_of``, ``order`` and the columns ``[n, 2n)`` of row ``X`` (ghost space, rebuilt
+    every step) are scratch: one row of it, so the ghost columns of the other rows are not
+    touched (their memory stays unused unless ghosts need it).
     """
     grid, cell_start = bin_particles(fields[X], fields[Y], status, n, cell_size, cell_of,
                                      order)
@@ -162,11 +163,13 @@ def sort_by_cell(fields, status, n, cell_size, cell_of, order, count):
         if status[i] == REMOVED:
             permutation[m] = i
             m += 1
-    for r in prange(fields.shape[0]):
-        for k in range(n):
-            fields[r, n + k] = fields[r, permutation[k]]
-        for k in range(n):
-            fields[r, k] = fields[r, n + k]
+    scratch = fields[X, n:2 * n]
+    for r in range(fields.shape[0]):
+        row = fields[r]
+        for k in prange(n):
+            scratch[k] = row[permutation[k]]
+        for k in prange(n):
+            row[k] = scratch[k]
     for k in range(n):
         status[n + k] = status[permutation[k]]
     for k in range(n):
