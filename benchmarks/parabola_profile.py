@@ -13,6 +13,7 @@ chunks of simulated time and prints, per chunk, the wall time per step and, at i
 
     python benchmarks/parabola_profile.py               # 2 threads, 5 s chunks
     python benchmarks/parabola_profile.py --threads 1 --chunk 10
+    python benchmarks/parabola_profile.py --stages     # also each stage's ms (profile_step)
 """
 import argparse
 import math
@@ -27,6 +28,7 @@ from landlab_sphflow import Frictional, SPHRunout
 from landlab_sphflow.particles import ELL, H, REMOVED, VX, VY, X, Y
 from landlab_sphflow.sph.neighbours import bin_particles, search_window
 
+from profile_step import stages, time_stages
 from parabola_vs_avaframe import (
     RELEASE_X, RELEASE_Y, TAN_DELTA, parabola, release_thickness, warm_up,
 )
@@ -91,6 +93,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--chunk", type=float, default=5.0, help="simulated s per row")
+    parser.add_argument("--stages", action="store_true",
+                        help="after each row, the ms of each stage of a step there")
     args = parser.parse_args(argv)
     warm_up()  # compile (or load from numba's cache) on a tiny case first
     sph = build(args.threads)
@@ -124,6 +128,10 @@ def main(argv=None):
               f"{np.percentile(candidates[live], 90):6.0f} "
               f"{np.median(f[H, : s.n][live]) / h0:5.2f} "
               f"{np.hypot(f[VX, : s.n][live], f[VY, : s.n][live]).max():5.1f}", flush=True)
+        if args.stages:
+            timed = time_stages(stages(sim))
+            print("       stages ms: " + ", ".join(f"{name} {ms:.2f}" for name, ms in timed)
+                  + f"; sum {sum(ms for _, ms in timed):.1f}", flush=True)
     print(f"whole event: {sim.n_steps} steps, {sim.time:.1f} s simulated, {wall:.1f} s wall "
           "(the counts between chunks excluded)")
 

@@ -101,6 +101,18 @@ def stages(sim):
     ]
 
 
+def time_stages(named_calls, repeats=REPEATS):
+    """[(name, mean ms)] of each call, compiled first, then run ``repeats`` times."""
+    timed = []
+    for name, call in named_calls:
+        call()
+        start = time.perf_counter()
+        for _ in range(repeats):
+            call()
+        timed.append((name, 1e3 * (time.perf_counter() - start) / repeats))
+    return timed
+
+
 def main(n_particles=100_000, threads=2):
     numba.set_num_threads(threads)
     sph = case(n_particles)
@@ -111,17 +123,10 @@ def main(n_particles=100_000, threads=2):
     steps = sim.run(np.inf, max_steps=10, stop_at_rest=False)
     step_ms = 1e3 * (time.perf_counter() - start) / steps
     print(f"{sph.n_particles} particles, {threads} threads: {step_ms:.1f} ms per whole step")
-    total = 0.0
-    for name, call in stages(sim):
-        call()  # compile
-        start = time.perf_counter()
-        for _ in range(REPEATS):
-            call()
-        ms = 1e3 * (time.perf_counter() - start) / REPEATS
-        total += ms
+    timed = time_stages(stages(sim))
+    for name, ms in timed:
         print(f"  {name:<20} {ms:8.2f} ms")
-    print(f"  {'sum of stages':<20} {total:8.2f} ms")
-
+    print(f"  {'sum of stages':<20} {sum(ms for _, ms in timed):8.2f} ms")
 
 if __name__ == "__main__":
     args = [int(a) for a in sys.argv[1:]]

@@ -4,7 +4,9 @@ Particles are binned into square cells of side ``cell_size`` over the bounding b
 live particles only, so the cost follows the flow and not the raster. ``order`` lists
 particle indices cell by cell, row by row of cells; the particles of cell ``c`` are
 ``order[cell_start[c]:cell_start[c + 1]]``, and a run of cells along a row is one run of
-``order``. The engine's cells are one support of the smallest smoothing length wide.
+``order``. The engine's cells are one support of the smallest smoothing length wide
+(measured: half-support cells visited with the circle trimmed row by row cut the candidates
+by 35-40 % on the parabola, yet ran no faster there and 5-15 % slower on the plane).
 
 With variable smoothing lengths a pair interacts if either support covers the other
 particle. Each particle searches the cells within its own support only and lists the
@@ -23,6 +25,9 @@ from numba import njit, prange
 
 from ..particles import REMOVED, X, Y
 
+MAX_CELLS_PER_PARTICLE = 4
+"""Cells are made coarser (doubled) until there are at most this many per binned particle,
+so a thin flow spread over a large box cannot make the cell index outgrow the particles."""
 PARTNER_SLACK = 8
 """A list has room for its last count plus 1/PARTNER_SLACK of it (and two): a list that
 outgrows it makes the pass run again with the new counts."""
@@ -32,9 +37,10 @@ outgrows it makes the pass run again with the new counts."""
 def bin_particles(x, y, status, n, cell_size, cell_of, order):
     """Sort the first ``n`` particles (those not removed) into cells.
 
-    Returns ``(grid, cell_start)`` with ``grid = [x_min, y_min, cell_size, n_cols,
-    n_rows]``; ``cell_of[i]`` is set to the cell of particle ``i`` (-1 for removed ones)
-    and ``order`` to the particle indices by cell.
+    Returns ``(grid, cell_start)`` with ``grid = [x_min, y_min, size, n_cols, n_rows]``
+    (``size`` is ``cell_size``, doubled as often as ``MAX_CELLS_PER_PARTICLE`` needs);
+    ``cell_of[i]`` is set to the cell of particle ``i`` (-1 for removed ones) and
+    ``order`` to the particle indices by cell.
     """
     x_min = np.inf
     y_min = np.inf
@@ -50,6 +56,10 @@ def bin_particles(x, y, status, n, cell_size, cell_of, order):
         return np.array([0.0, 0.0, cell_size, 1.0, 1.0]), np.zeros(2, dtype=np.int64)
     n_cols = int((x_max - x_min) / cell_size) + 1
     n_rows = int((y_max - y_min) / cell_size) + 1
+    while n_cols * n_rows > MAX_CELLS_PER_PARTICLE * n + 1:
+        cell_size *= 2.0
+        n_cols = int((x_max - x_min) / cell_size) + 1
+        n_rows = int((y_max - y_min) / cell_size) + 1
     cell_start = np.zeros(n_cols * n_rows + 1, dtype=np.int64)
     for i in range(n):
         if status[i] != REMOVED:
