@@ -38,6 +38,9 @@ def stages(sim):
     t = sim.terrain
     f, st, n = s.fields, s.status, s.n
     shared = {}
+    # copies made once: the observers' stage must not time copying whole rasters
+    peaks = [a.copy() for a in (sim.peak_depth, sim.peak_speed, sim.peak_flux, sim.arrival,
+                                sim.touched)]
 
     def ghosts():
         live = st[:n] != REMOVED
@@ -68,7 +71,8 @@ def stages(sim):
 
     def reverse():
         s.reverse = reverse_partners(n, shared["n_total"], f[ELL], st, s.pair_start,
-                                     s.pair_count, s.partners, s.reverse_start, s.reverse)
+                                     s.pair_count, s.partners, s.reverse_start, s.reverse,
+                                     s.cell_of)
 
     def reverse_depth():
         depth_from_reverse(n, f[X], f[Y], f[VOL], f[ELL], f[H], s.reverse_start, s.reverse)
@@ -94,10 +98,7 @@ def stages(sim):
                                                          sim.law, t.geometry)),
         ("status", lambda: eng.update_status(f, st, n)),
         ("observers", lambda: observe(f, st, n, t.kind, t.geometry, 0.0, 0.05,
-                                      sim._scratch_volume, sim._scratch_momentum,
-                                      sim.peak_depth.copy(),
-                                      sim.peak_speed.copy(), sim.peak_flux.copy(),
-                                      sim.arrival.copy(), sim.touched.copy())),
+                                      sim._scratch_volume, sim._scratch_momentum, *peaks)),
     ]
 
 

@@ -108,25 +108,23 @@ def sync_ghosts(fields, n, n_total, source, mirror, rows):
 
 
 @njit(cache=True, inline="always")
-def pair_terms(fields, i, j, stress, rho):
+def pair_terms(fields, i, j, stress, rho, inv_ell_i):
     """Acceleration of i from its pair with j (pressure, viscosity, stress) and their signal
-    speed. The stress term only if ``stress`` is not None."""
-    r, dw = pair_kernel(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j],
-                        fields[ELL, i], fields[ELL, j])
-    if r <= 0.0 or dw == 0.0:
+    speed. The stress term only if ``stress`` is not None; ``inv_ell_i`` is 1 / l_i."""
+    xij, yij, r, g = pair_kernel(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j],
+                                 fields[ELL, i], fields[ELL, j], inv_ell_i)
+    if r <= 0.0 or g == 0.0:
         return 0.0, 0.0, 0.0
-    xij = fields[X, i] - fields[X, j]
-    yij = fields[Y, i] - fields[Y, j]
     vxij = fields[VX, i] - fields[VX, j]
     vyij = fields[VY, i] - fields[VY, j]
-    inv_r = 1.0 / r
-    signal = signal_speed(fields[CS, i], fields[CS, j], vxij, vyij, xij, yij, inv_r)
-    dwx = dw * xij * inv_r
-    dwy = dw * yij * inv_r
+    vr = vxij * xij + vyij * yij
+    signal = signal_speed(fields[CS, i], fields[CS, j], vr, r)
+    dwx = g * xij
+    dwy = g * yij
     v_j = fields[VOL, j]
     ax, ay = pressure_pair(fields[PF, i], fields[PF, j], v_j, dwx, dwy)
     qx, qy = artificial_viscosity_pair(
-        vxij, vyij, xij, yij, r * r, 0.5 * (fields[ELL, i] + fields[ELL, j]),
+        vr, r * r, 0.5 * (fields[ELL, i] + fields[ELL, j]),
         0.5 * (fields[CS, i] + fields[CS, j]), 0.5 * (fields[H, i] + fields[H, j]), v_j,
         dwx, dwy,
     )
@@ -157,13 +155,15 @@ def pair_forces(fields, status, n, start, count, partners, reverse_start, revers
         ax = 0.0
         ay = 0.0
         signal = 0.0
+        inv_ell_i = 1.0 / fields[ELL, i]
         for k in range(start[i], start[i] + count[i]):
-            px, py, pair_signal = pair_terms(fields, i, partner_index(partners[k]), stress, rho)
+            px, py, pair_signal = pair_terms(fields, i, partner_index(partners[k]), stress, rho,
+                                             inv_ell_i)
             ax += px
             ay += py
             signal = max(signal, pair_signal)
         for k in range(reverse_start[i], reverse_start[i + 1]):
-            px, py, pair_signal = pair_terms(fields, i, reverse[k], stress, rho)
+            px, py, pair_signal = pair_terms(fields, i, reverse[k], stress, rho, inv_ell_i)
             ax += px
             ay += py
             signal = max(signal, pair_signal)
@@ -243,7 +243,7 @@ def find_pairs_and_depth(fields, status, n, n_total, cell_of, order, source, cou
             break
         fresh = True  # the counts are now those at these positions: the next pass fits
     reverse = reverse_partners(n, n_total, fields[ELL], status, start, count, partners,
-                               reverse_start, reverse)
+                               reverse_start, reverse, cell_of)
     depth_from_reverse(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
                        reverse_start, reverse)
     return partners, reverse

@@ -26,18 +26,30 @@ def kernel_w(r, ell):
     >>> kernel_w(2.0, 1.0)
     0.0
     """
-    q = r / ell
-    if q >= SUPPORT:
-        return 0.0
-    t = 1.0 - 0.5 * q
-    return _SIGMA / (ell * ell) * t * t * t * t * (1.0 + 2.0 * q)
+    return kernel_w_reciprocal(r, 1.0 / ell)
 
 
 @njit(cache=True, inline="always")
-def kernel_dw(r, ell):
-    """Radial derivative dW/dr(r, ell) in 1/m**3 (zero at r = 0 and beyond the support)."""
-    q = r / ell
+def kernel_w_reciprocal(r, inv_ell):
+    """W(r, ell) from 1/ell: the pair loops take each particle's reciprocal once, not per
+    pair (a division costs several multiplications)."""
+    q = r * inv_ell
     if q >= SUPPORT:
         return 0.0
     t = 1.0 - 0.5 * q
-    return -5.0 * _SIGMA / (ell * ell * ell) * q * t * t * t
+    return _SIGMA * inv_ell * inv_ell * t * t * t * t * (1.0 + 2.0 * q)
+
+
+@njit(cache=True, inline="always")
+def kernel_gradient_factor(r, inv_ell):
+    """(1/r) dW/dr(r, ell) in 1/m**4, from 1/ell: grad W = this times the separation vector.
+
+    dW/dr carries a factor q = r/ell, so over r it needs no division by r and stays finite
+    at r = 0 (where the gradient, factor times a zero vector, is zero).
+    """
+    q = r * inv_ell
+    if q >= SUPPORT:
+        return 0.0
+    t = 1.0 - 0.5 * q
+    inv_ell2 = inv_ell * inv_ell
+    return -5.0 * _SIGMA * inv_ell2 * inv_ell2 * t * t * t

@@ -118,40 +118,61 @@ def partner_capacity(count, start, n, n_total, source, fresh):
     return start[n_total]
 
 
-@njit(cache=True)
-def reverse_partners(n, n_total, ell, status, start, count, partners, reverse_start, reverse):
+@njit(cache=True, parallel=True)
+def reverse_partners(n, n_total, ell, status, start, count, partners, reverse_start, reverse,
+                     scratch):
     """For each real particle, the partners whose support alone covers it.
 
     Turns the one-sided entries of every list round (a particle with the smallest
     smoothing length has none, so only wider ones are read): particle j's reverse
     partners are ``reverse[reverse_start[j]:reverse_start[j + 1]]``, in ascending order.
-    Returns the ``reverse`` array, a larger new one if it had too few slots.
+    The lists are read in parallel and their one-sided entries gathered behind the
+    reverse lists' slots; only those entries are then sorted by partner, serially, so the
+    result does not depend on the threads. ``scratch`` (int32, ``n_total`` long: the cell
+    index, free once the lists are made) is overwritten. Returns the ``reverse`` array, a
+    larger new one if it had too few slots.
     """
     ell_min = np.inf
     for i in range(n):
         if status[i] != REMOVED:
             ell_min = min(ell_min, ell[i])
-    reverse_start[: n + 1] = 0
-    for i in range(n_total):
+    for i in prange(n_total):
+        found = 0
         if status[i] != REMOVED and ell[i] > ell_min:
+            for k in range(start[i], start[i] + count[i]):
+                if 0 <= -1 - partners[k] < n:
+                    found += 1
+        scratch[i] = found
+    total = 0
+    for i in range(n_total):  # scratch[i]: where list i's one-sided entries go
+        found = scratch[i]
+        scratch[i] = total
+        total += found
+    if total > np.iinfo(np.int32).max:
+        raise OverflowError("reverse_partners: more one-sided pairs than int32 offsets hold")
+    if 2 * total > len(reverse):
+        reverse = np.empty(2 * total + total // 2 + 16, dtype=np.int32)
+    for i in prange(n_total):
+        if status[i] != REMOVED and ell[i] > ell_min:
+            m = total + scratch[i]
             for k in range(start[i], start[i] + count[i]):
                 j = -1 - partners[k]
                 if 0 <= j < n:
-                    reverse_start[j] += 1
+                    reverse[m] = j
+                    m += 1
+    reverse_start[: n + 1] = 0
+    for m in range(total, 2 * total):
+        reverse_start[reverse[m]] += 1
     for j in range(1, n):
         reverse_start[j] += reverse_start[j - 1]
-    total = reverse_start[n - 1] if n > 0 else 0
     reverse_start[n] = total
-    if total > len(reverse):
-        reverse = np.empty(total + total // 4 + 16, dtype=np.int32)
     # filled backwards, each count running down to its list's first slot
     for i in range(n_total - 1, -1, -1):
-        if status[i] != REMOVED and ell[i] > ell_min:
-            for k in range(start[i] + count[i] - 1, start[i] - 1, -1):
-                j = -1 - partners[k]
-                if 0 <= j < n:
-                    reverse_start[j] -= 1
-                    reverse[reverse_start[j]] = i
+        end = scratch[i + 1] if i + 1 < n_total else total
+        for m in range(total + end - 1, total + scratch[i] - 1, -1):
+            j = reverse[m]
+            reverse_start[j] -= 1
+            reverse[reverse_start[j]] = i
     return reverse
 
 

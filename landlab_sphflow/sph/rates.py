@@ -14,7 +14,7 @@ import math
 
 from numba import njit, prange
 
-from .kernels import SUPPORT, kernel_dw, kernel_w
+from .kernels import SUPPORT, kernel_gradient_factor, kernel_w_reciprocal
 from ..particles import REMOVED
 from .neighbours import partner_index, search_window
 
@@ -62,29 +62,29 @@ def pressure_pair(p_i, p_j, v_j, dwx, dwy):
 
 
 @njit(cache=True, inline="always")
-def artificial_viscosity_pair(vxij, vyij, xij, yij, r2, ell, c_mean, h_mean, v_j, dwx, dwy):
+def artificial_viscosity_pair(vr, r2, ell, c_mean, h_mean, v_j, dwx, dwy):
     """Monaghan's artificial viscosity for shocks, written for depth as density.
 
-    Acts only on approaching pairs: Pi_IJ = -alpha c_IJ mu_IJ / h_IJ with
-    mu_IJ = l v_IJ . x_IJ / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ.
+    Acts only on approaching pairs (``vr`` = v_IJ . x_IJ < 0): Pi_IJ = -alpha c_IJ mu_IJ /
+    h_IJ with mu_IJ = l vr / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ.
     """
-    vr = vxij * xij + vyij * yij
     if vr >= 0.0:
         return 0.0, 0.0
-    mu = ell * vr / (r2 + 0.01 * ell * ell)
-    s = v_j * ARTIFICIAL_VISCOSITY * c_mean * mu / h_mean
+    s = v_j * ARTIFICIAL_VISCOSITY * c_mean * ell * vr / ((r2 + 0.01 * ell * ell) * h_mean)
     return s * dwx, s * dwy
 
 
 @njit(cache=True, inline="always")
-def signal_speed(c_i, c_j, vxij, vyij, xij, yij, inv_r):
+def signal_speed(c_i, c_j, vr, r):
     """Signal speed of a pair, c_I + c_J - 3 min(v_IJ . x_IJ / r, 0) (Monaghan, 1997).
 
     The speed at which information travels between two particles: both wave speeds plus
     three times their approach speed. Sets the CFL step; a flow moving as a whole at any
     speed keeps the step it has at rest (Lagrangian particles carry no advection limit).
     """
-    return c_i + c_j - 3.0 * min((vxij * xij + vyij * yij) * inv_r, 0.0)
+    if vr >= 0.0:
+        return c_i + c_j
+    return c_i + c_j - 3.0 * vr / r
 
 
 @njit(cache=True, inline="always")
@@ -101,23 +101,25 @@ def stress_pair(sxx_i, sxy_i, syy_i, sxx_j, sxy_j, syy_j, h_i, h_j, v_j, rho, dw
 
 
 @njit(cache=True, inline="always")
-def symmetric_w(r, ell_i, ell_j):
+def symmetric_w(r, ell_i, ell_j, inv_ell_i):
     """W_IJ = (W(r, l_I) + W(r, l_J)) / 2; one evaluation when the lengths are equal (most
-    pairs: smoothing lengths sit at their floor)."""
+    pairs: smoothing lengths sit at their floor). ``inv_ell_i`` is 1 / l_I."""
     if ell_i == ell_j:
-        return kernel_w(r, ell_i)
-    return 0.5 * (kernel_w(r, ell_i) + kernel_w(r, ell_j))
+        return kernel_w_reciprocal(r, inv_ell_i)
+    return 0.5 * (kernel_w_reciprocal(r, inv_ell_i) + kernel_w_reciprocal(r, 1.0 / ell_j))
 
 
 @njit(cache=True, inline="always")
-def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j):
-    """Return ``(r, dW/dr_IJ)`` of the symmetrised kernel for a listed pair."""
+def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j, inv_ell_i):
+    """Return ``(x_IJ, y_IJ, r, g)`` for a listed pair, grad W_IJ = g (x_IJ, y_IJ) of the
+    symmetrised kernel (g = (1/r) dW_IJ/dr); ``inv_ell_i`` is 1 / l_I."""
     dx = x_i - x_j
     dy = y_i - y_j
     r = math.sqrt(dx * dx + dy * dy)
     if ell_i == ell_j:
-        return r, kernel_dw(r, ell_i)
-    return r, 0.5 * (kernel_dw(r, ell_i) + kernel_dw(r, ell_j))
+        return dx, dy, r, kernel_gradient_factor(r, inv_ell_i)
+    return dx, dy, r, 0.5 * (kernel_gradient_factor(r, inv_ell_i)
+                             + kernel_gradient_factor(r, 1.0 / ell_j))
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
@@ -141,6 +143,7 @@ def depth_and_partners(n_total, x, y, volume, ell, h, status, order, cell_start,
         x_i = x[i]
         y_i = y[i]
         ell_i = ell[i]
+        inv_ell_i = 1.0 / ell_i
         reach = SUPPORT * ell_i
         row_lo, row_hi, col_lo, col_hi = search_window(x_i, y_i, reach, grid)
         first_slot = start[i]
@@ -157,7 +160,7 @@ def depth_and_partners(n_total, x, y, volume, ell, h, status, order, cell_start,
                 if r2 >= reach * reach:
                     continue
                 ell_j = ell[j]
-                acc += volume[j] * symmetric_w(math.sqrt(r2), ell_i, ell_j)
+                acc += volume[j] * symmetric_w(math.sqrt(r2), ell_i, ell_j, inv_ell_i)
                 if j != i:
                     if found < room:
                         reach_j = SUPPORT * ell_j
@@ -175,24 +178,24 @@ def depth_from_reverse(n_real, x, y, volume, ell, h, reverse_start, reverse):
     """Add to h_I the partners whose support alone covers I (see :func:`depth_and_partners`)."""
     for i in prange(n_real):
         acc = 0.0
+        inv_ell_i = 1.0 / ell[i]
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
             dx = x[i] - x[j]
             dy = y[i] - y[j]
-            acc += volume[j] * symmetric_w(math.sqrt(dx * dx + dy * dy), ell[i], ell[j])
+            acc += volume[j] * symmetric_w(math.sqrt(dx * dx + dy * dy), ell[i], ell[j],
+                                           inv_ell_i)
         h[i] += acc
 
 
 @njit(cache=True, inline="always")
-def velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i, j):
+def velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i, j, inv_ell_i):
     """Contribution of J to grad v_I: (V_J/h_J)(v_J - v_I) (x) grad W_IJ, as (du/dx, du/dy,
     dv/dx, dv/dy)."""
-    r, dw = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j])
-    if r <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
-    s = volume[j] / h[j] * dw / r
-    gx = s * (x[i] - x[j])
-    gy = s * (y[i] - y[j])
+    dx, dy, r, g = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j], inv_ell_i)
+    s = volume[j] / h[j] * g
+    gx = s * dx
+    gy = s * dy
     du = vx[j] - vx[i]
     dv = vy[j] - vy[i]
     return du * gx, du * gy, dv * gx, dv * gy
@@ -209,16 +212,17 @@ def velocity_gradient(n_real, x, y, vx, vy, volume, h, ell, status, start, count
         b = 0.0
         e = 0.0
         f = 0.0
+        inv_ell_i = 1.0 / ell[i]
         for k in range(start[i], start[i] + count[i]):
             ga, gb, ge, gf = velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i,
-                                                    partner_index(partners[k]))
+                                                    partner_index(partners[k]), inv_ell_i)
             a += ga
             b += gb
             e += ge
             f += gf
         for k in range(reverse_start[i], reverse_start[i + 1]):
             ga, gb, ge, gf = velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i,
-                                                    reverse[k])
+                                                    reverse[k], inv_ell_i)
             a += ga
             b += gb
             e += ge
