@@ -3,6 +3,9 @@
 Runs the throughput benchmark's plane case (``throughput.case``), steps it a little, then
 calls the compiled stages of one step one by one, many times, and prints the mean time of
 each. The stages are the functions the engine's ``advance`` loop calls, in its order.
+Then the pair counts behind the two pair passes, per real particle: partner-list entries
+(own support), reverse entries, and the candidates the search tests on r**2 (the particles
+in the cells of its window), with the pair rates they give.
 
     python benchmarks/profile_step.py                 # 1e5 particles, 2 threads
     python benchmarks/profile_step.py 10000 1         # particles, threads
@@ -12,6 +15,7 @@ import time
 
 import numba
 import numpy as np
+from numba import njit
 
 from landlab_sphflow.mapping import observe
 from landlab_sphflow.particles import ELL, REMOVED, H, VOL, X, Y
@@ -19,7 +23,9 @@ from landlab_sphflow.rheology import FRICTIONAL
 from landlab_sphflow.sph import integrator as eng
 from landlab_sphflow.sph.boundaries import apply_boundaries, make_ghosts
 from landlab_sphflow.sph.kernels import SUPPORT
-from landlab_sphflow.sph.neighbours import bin_particles, partner_capacity, reverse_partners
+from landlab_sphflow.sph.neighbours import (
+    bin_particles, partner_capacity, reverse_partners, search_window,
+)
 from landlab_sphflow.sph.rates import depth_and_partners, depth_from_reverse
 
 from throughput import case
@@ -102,6 +108,35 @@ def stages(sim):
     ]
 
 
+@njit(cache=True)
+def candidates_visited(x, y, ell, status, n, grid, cell_start):
+    """Candidates each of the first ``n`` particles' search tests (the engine's window)."""
+    total = 0
+    n_cols = int(grid[3])
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        row_lo, row_hi, col_lo, col_hi = search_window(x[i], y[i], SUPPORT * ell[i], grid)
+        for row in range(row_lo, row_hi + 1):
+            first = row * n_cols
+            total += cell_start[first + col_hi + 1] - cell_start[first + col_lo]
+    return total
+
+
+def pair_counts(sim):
+    """Per live real particle: own-list entries, reverse entries, candidates tested."""
+    s = sim.state
+    n = s.n
+    live = int(np.count_nonzero(s.status[:n] != REMOVED))
+    f = s.fields
+    cell = SUPPORT * f[ELL, :n][s.status[:n] != REMOVED].min()
+    grid, cell_start = bin_particles(f[X], f[Y], s.status, n, cell, s.cell_of, s.order)
+    own = s.pair_count[:n][s.status[:n] != REMOVED].sum() / live
+    reverse = s.reverse_start[n] / live
+    tested = candidates_visited(f[X], f[Y], f[ELL], s.status, n, grid, cell_start) / live
+    return own, reverse, tested
+
+
 def time_stages(named_calls, repeats=REPEATS):
     """[(name, mean ms)] of each call, compiled first, then run ``repeats`` times."""
     timed = []
@@ -128,6 +163,14 @@ def main(n_particles=100_000, threads=2):
     for name, ms in timed:
         print(f"  {name:<20} {ms:8.2f} ms")
     print(f"  {'sum of stages':<20} {sum(ms for _, ms in timed):8.2f} ms")
+    ms = dict(timed)
+    own, reverse, tested = pair_counts(sim)  # the ghosts (if any) are left out here
+    n = sim.state.n
+    print(f"per particle: {own:.1f} own-list partners + {reverse:.1f} reverse = "
+          f"{own + reverse:.1f} pair entries; {tested:.1f} candidates tested")
+    print(f"  search + depth: {n * tested / ms['search + depth'] / 1e3:.0f}e6 candidates/s, "
+          f"{n * own / ms['search + depth'] / 1e3:.0f}e6 own pairs/s")
+    print(f"  pair forces: {n * (own + reverse) / ms['pair forces'] / 1e3:.0f}e6 pair entries/s")
 
 if __name__ == "__main__":
     args = [int(a) for a in sys.argv[1:]]
