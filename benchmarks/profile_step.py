@@ -104,7 +104,8 @@ def stages(sim):
                                                          sim.law, t.geometry)),
         ("status", lambda: eng.update_status(f, st, n)),
         ("observers", lambda: observe(f, st, n, t.kind, t.geometry, 0.0, 0.05,
-                                      sim._scratch_volume, sim._scratch_momentum, *peaks)),
+                                      sim._scratch_volume, sim._scratch_momentum,
+                                      sim._scratch_weights, *peaks)),
     ]
 
 

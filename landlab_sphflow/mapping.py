@@ -23,6 +23,8 @@ from .terrain import WALL
 MIN_FOOTPRINT = 0.5
 MAX_FOOTPRINT = 4.0
 """Bounds of a particle's mapping smoothing length, in node spacings."""
+FOOTPRINT_NODES = (2 * int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 2) ** 2
+"""Length of the scratch array of node weights (more than the widest footprint holds)."""
 
 
 @njit(cache=True, inline="always")
@@ -106,25 +108,31 @@ def spread_bilinear(fields, i, kind, geometry, value, volume, momentum):
 
 
 @njit(cache=True)
-def spread_kernel(fields, i, kind, geometry, value, volume, momentum):
+def spread_kernel(fields, i, kind, geometry, value, volume, momentum, weights):
     """Add particle i's volume (and volume x ``value``) to the nodes within its footprint.
 
     Kernel weights renormalised over the nodes that are not walls; if none is in reach, the
-    node of the particle's own cell takes it all.
+    node of the particle's own cell takes it all. ``weights`` (``FOOTPRINT_NODES`` long)
+    keeps each node's weight between the sum and the scatter.
     """
     n_cols = kind.shape[1]
     x = fields[X, i]
     y = fields[Y, i]
     row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
     total = 0.0
+    k = 0
     for row in range(row_lo, row_hi + 1):
         for col in range(col_lo, col_hi + 1):
-            total += node_weight(kind, geometry, x, y, row, col, ell)
+            weights[k] = node_weight(kind, geometry, x, y, row, col, ell)
+            total += weights[k]
+            k += 1
     if total > 0.0:
         scale = fields[VOL, i] / total
+        k = 0
         for row in range(row_lo, row_hi + 1):
             for col in range(col_lo, col_hi + 1):
-                share = scale * node_weight(kind, geometry, x, y, row, col, ell)
+                share = scale * weights[k]
+                k += 1
                 if share > 0.0:
                     volume[row * n_cols + col] += share
                     momentum[row * n_cols + col] += share * value
@@ -133,7 +141,7 @@ def spread_kernel(fields, i, kind, geometry, value, volume, momentum):
 
 
 @njit(cache=True)
-def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum):
+def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum, weights):
     """Add particle volume and volume x speed to node arrays (flat, length n_nodes).
 
     A particle no wider than a cell goes to the four nodes around it; a wider one, in a thin
@@ -165,7 +173,7 @@ def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum
                     or covers_one_cell(fields, i, geometry)):
                 continue
             speed = math.hypot(fields[VX, i], fields[VY, i])
-            spread_kernel(fields, i, kind, geometry, speed, volume, momentum)
+            spread_kernel(fields, i, kind, geometry, speed, volume, momentum, weights)
     if x_lo > x_hi:
         return 0, -1, 0, -1
     margin = int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 1
@@ -177,18 +185,19 @@ def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum
 
 
 @njit(cache=True)
-def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum,
+def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum, weights,
             peak_depth, peak_speed, peak_flux, arrival, touched):
     """Update peak depth, peak speed, peak momentum flux and arrival time at the flow's nodes.
 
     A node is reached when its depth exceeds ``threshold``; peak speed and momentum flux
     h v**2 are recorded only while it is. ``volume`` and ``momentum`` are scratch arrays
-    that are zero on entry and left zero on exit. Only the window of nodes around the
+    that are zero on entry and left zero on exit; ``weights`` is scratch for
+    :func:`spread_kernel`. Only the window of nodes around the
     particles is visited, so the work follows the flow, not the raster; ``touched``
     (``[row_lo, row_hi, col_lo, col_hi]``) grows to cover every window visited.
     """
     row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry, False,
-                                                volume, momentum)
+                                                volume, momentum, weights)
     grow_window(touched, row_lo, row_hi, col_lo, col_hi)
     n_cols = kind.shape[1]
     area = geometry[2] * geometry[3]
@@ -224,16 +233,17 @@ def grow_window(window, row_lo, row_hi, col_lo, col_hi):
 
 
 def window_depth_and_speed(fields, status, n, kind, geometry, reached, volume, momentum,
-                           resting_only=False, whole=False):
+                           weights, resting_only=False, whole=False):
     """Mapped flow depth (m) and speed (m/s) over the window of nodes reached, as 2D arrays.
 
     ``reached`` (``[row_lo, row_hi, col_lo, col_hi]``) is grown first to cover the nodes the
     particles reach now; ``whole`` maps over the whole grid instead. ``volume`` and
-    ``momentum`` are flat scratch arrays, zero on entry and left zero. Returns ``(rows,
+    ``momentum`` are flat scratch arrays, zero on entry and left zero (``weights``: see
+    :func:`spread_kernel`). Returns ``(rows,
     cols, depth, speed)`` with ``rows`` and ``cols`` the window's slices.
     """
     grow_window(reached, *map_volume(fields, status, n, kind, geometry, resting_only, volume,
-                                     momentum))
+                                     momentum, weights))
     rows = slice(None) if whole else slice(int(reached[0]), int(reached[1]) + 1)
     cols = slice(None) if whole else slice(int(reached[2]), int(reached[3]) + 1)
     v = volume.reshape(kind.shape)[rows, cols]

@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from .ledger import VolumeBalance
-from .mapping import window_depth_and_speed
+from .mapping import FOOTPRINT_NODES, window_depth_and_speed
 from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
@@ -79,6 +79,7 @@ class Simulation:
         self.eroded_volume = np.zeros(n_nodes)
         self._scratch_volume = np.zeros(n_nodes)
         self._scratch_momentum = np.zeros(n_nodes)
+        self._scratch_weights = np.zeros(FOOTPRINT_NODES)
         self.peak_depth = np.zeros(n_nodes)
         self.peak_speed = np.zeros(n_nodes)
         self.peak_flux = np.zeros(n_nodes)
@@ -137,7 +138,8 @@ class Simulation:
                 s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind,
                 t.wall_distance, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind,
                 self.rheo, self.stress, self.time, t_end, self._dt, chunk,
-                self._scratch_volume, self._scratch_momentum, self.peak_depth,
+                self._scratch_volume, self._scratch_momentum, self._scratch_weights,
+                self.peak_depth,
                 self.peak_speed, self.peak_flux, self.arrival, self.touched, stop_at_rest,
                 self.entrainment_coefficient,
                 self.erodible_volume, self.eroded_volume,
@@ -183,12 +185,13 @@ class Simulation:
         t = self.terrain
         rows, cols, depth, speed = window_depth_and_speed(
             s.fields, s.status, s.n, t.kind, t.geometry, self.touched, self._scratch_volume,
-            self._scratch_momentum, whole=whole)
+            self._scratch_momentum, self._scratch_weights, whole=whole)
         if finished:
             deposit = depth.copy()
         else:
             # the resting particles lie within the window already: it does not grow
             _, _, deposit, _ = window_depth_and_speed(
                 s.fields, s.status, s.n, t.kind, t.geometry, self.touched,
-                self._scratch_volume, self._scratch_momentum, resting_only=True, whole=whole)
+                self._scratch_volume, self._scratch_momentum, self._scratch_weights,
+                resting_only=True, whole=whole)
         return rows, cols, depth, speed, deposit

@@ -353,7 +353,7 @@ def freeze(fields, status, n):
 def advance(fields, status, n, cell_of, order, source, mirror, count, start, partners,
             reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
             rheo_kind, rheo, stress, t, t_end, dt, max_steps, acc_volume, acc_momentum,
-            peak_depth, peak_speed, peak_flux, arrival, touched, stop_at_rest,
+            acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched, stop_at_rest,
             entrainment_coefficient, erodible_volume, eroded_volume):
     """Step until ``t_end``, ``max_steps`` steps or no particles are left.
 
@@ -392,7 +392,7 @@ def advance(fields, status, n, cell_of, order, source, mirror, count, start, par
         steps += 1
         fastest = update_status(fields, status, n)
         observe(fields, status, n, kind, geometry, t, physics[THRESHOLD], acc_volume,
-                acc_momentum, peak_depth, peak_speed, peak_flux, arrival, touched)
+                acc_momentum, acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched)
         if stop_at_rest and fastest <= physics[REST_SPEED]:
             freeze(fields, status, n)
             fastest = 0.0
