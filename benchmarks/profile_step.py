@@ -69,16 +69,17 @@ def stages(sim):
                                      fresh)
             if slots > len(s.partners):
                 s.partners = np.empty(slots + slots // 4, dtype=np.int32)
-            if depth_and_partners(n_total, f[X], f[Y], f[VOL], f[ELL], f[H], st, s.order,
-                                  cell_start, grid, s.pair_start, s.pair_count,
-                                  s.partners) == 0:
+            if depth_and_partners(n_total, n, f[X], f[Y], f[VOL], f[ELL], f[H], st, s.order,
+                                  cell_start, grid, s.pair_start, s.pair_count, s.partners,
+                                  s.cell_of) == 0:
                 break
             fresh = True
+        shared["one_sided"] = s.cell_of[:n_total].copy()
 
     def reverse():
-        s.reverse = reverse_partners(n, shared["n_total"], f[ELL], st, s.pair_start,
-                                     s.pair_count, s.partners, s.reverse_start, s.reverse,
-                                     s.cell_of)
+        s.cell_of[:shared["n_total"]] = shared["one_sided"]  # the counts the search left
+        s.reverse = reverse_partners(n, shared["n_total"], s.pair_start, s.pair_count,
+                                     s.partners, s.reverse_start, s.reverse, s.cell_of)
 
     def reverse_depth():
         depth_from_reverse(n, f[X], f[Y], f[VOL], f[ELL], f[H], s.reverse_start, s.reverse)

@@ -236,14 +236,15 @@ def find_pairs_and_depth(fields, status, n, n_total, cell_of, order, source, cou
         slots = partner_capacity(count, start, n, n_total, source, fresh)
         if slots > len(partners):
             partners = np.empty(slots + slots // 4, dtype=np.int32)
-        overflow = depth_and_partners(n_total, fields[X], fields[Y], fields[VOL], fields[ELL],
-                                      fields[H], status, order, cell_start, grid, start,
-                                      count, partners)
+        overflow = depth_and_partners(n_total, n, fields[X], fields[Y], fields[VOL],
+                                      fields[ELL], fields[H], status, order, cell_start, grid,
+                                      start, count, partners, cell_of)
         if overflow == 0:
             break
         fresh = True  # the counts are now those at these positions: the next pass fits
-    reverse = reverse_partners(n, n_total, fields[ELL], status, start, count, partners,
-                               reverse_start, reverse, cell_of)
+    # cell_of, free once the particles are binned, holds each list's one-sided count
+    reverse = reverse_partners(n, n_total, start, count, partners, reverse_start, reverse,
+                               cell_of)
     depth_from_reverse(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
                        reverse_start, reverse)
     return partners, reverse

@@ -12,10 +12,10 @@ With variable smoothing lengths a pair interacts if either support covers the ot
 particle. Each particle searches the cells within its own support only and lists the
 partners it finds there (:func:`partner_capacity` sizes the lists); a partner whose
 support covers it but not the other way round is a *one-sided* entry, stored as
-``-1 - j``. The partners that reach a particle with their support alone come from those
-entries, turned round by :func:`reverse_partners`. Every pair is found exactly, and a
-particle next to a wide one never searches that wide support. The binning and the
-turning round are serial and deterministic, so every list (and every floating-point sum
+``-1 - j`` (and counted). The partners that reach a particle with their support alone
+come from those entries, turned round by :func:`reverse_partners`. Every pair is found
+exactly, and a particle next to a wide one never searches that wide support. The binning
+and the turning round are serial or in a fixed order, so every list (and every floating-point sum
 over it) is the same whatever the number of threads.
 """
 import math
@@ -119,47 +119,36 @@ def partner_capacity(count, start, n, n_total, source, fresh):
 
 
 @njit(cache=True, parallel=True)
-def reverse_partners(n, n_total, ell, status, start, count, partners, reverse_start, reverse,
-                     scratch):
+def reverse_partners(n, n_total, start, count, partners, reverse_start, reverse, one_sided):
     """For each real particle, the partners whose support alone covers it.
 
-    Turns the one-sided entries of every list round (a particle with the smallest
-    smoothing length has none, so only wider ones are read): particle j's reverse
-    partners are ``reverse[reverse_start[j]:reverse_start[j + 1]]``, in ascending order.
-    The lists are read in parallel and their one-sided entries gathered behind the
-    reverse lists' slots; only those entries are then sorted by partner, serially, so the
-    result does not depend on the threads. ``scratch`` (int32, ``n_total`` long: the cell
-    index, free once the lists are made) is overwritten. Returns the ``reverse`` array, a
-    larger new one if it had too few slots.
+    Turns the one-sided entries of every list round: particle j's reverse partners are
+    ``reverse[reverse_start[j]:reverse_start[j + 1]]``, in ascending order.
+    ``one_sided[i]`` holds the number of list i's one-sided entries on a real particle
+    (the search counts them) and is overwritten. The lists that have some are read in
+    parallel and their one-sided entries gathered behind the reverse lists' slots; only
+    those entries are then sorted by partner, serially, so the result does not depend on
+    the threads. Returns the ``reverse`` array, a larger new one if it had too few slots.
     """
-    ell_min = np.inf
-    for i in range(n):
-        if status[i] != REMOVED:
-            ell_min = min(ell_min, ell[i])
-    for i in prange(n_total):
-        found = 0
-        if status[i] != REMOVED and ell[i] > ell_min:
-            for k in range(start[i], start[i] + count[i]):
-                if 0 <= -1 - partners[k] < n:
-                    found += 1
-        scratch[i] = found
     total = 0
-    for i in range(n_total):  # scratch[i]: where list i's one-sided entries go
-        found = scratch[i]
-        scratch[i] = total
+    for i in range(n_total):  # one_sided[i] becomes where list i's entries go
+        found = one_sided[i]
+        one_sided[i] = total
         total += found
     if total > np.iinfo(np.int32).max:
         raise OverflowError("reverse_partners: more one-sided pairs than int32 offsets hold")
     if 2 * total > len(reverse):
         reverse = np.empty(2 * total + total // 2 + 16, dtype=np.int32)
     for i in prange(n_total):
-        if status[i] != REMOVED and ell[i] > ell_min:
-            m = total + scratch[i]
-            for k in range(start[i], start[i] + count[i]):
-                j = -1 - partners[k]
-                if 0 <= j < n:
-                    reverse[m] = j
-                    m += 1
+        m = total + one_sided[i]
+        end = total + (one_sided[i + 1] if i + 1 < n_total else total)
+        if m == end:
+            continue
+        for k in range(start[i], start[i] + count[i]):
+            j = -1 - partners[k]
+            if 0 <= j < n:
+                reverse[m] = j
+                m += 1
     reverse_start[: n + 1] = 0
     for m in range(total, 2 * total):
         reverse_start[reverse[m]] += 1
@@ -168,8 +157,8 @@ def reverse_partners(n, n_total, ell, status, start, count, partners, reverse_st
     reverse_start[n] = total
     # filled backwards, each count running down to its list's first slot
     for i in range(n_total - 1, -1, -1):
-        end = scratch[i + 1] if i + 1 < n_total else total
-        for m in range(total + end - 1, total + scratch[i] - 1, -1):
+        end = one_sided[i + 1] if i + 1 < n_total else total
+        for m in range(total + end - 1, total + one_sided[i] - 1, -1):
             j = reverse[m]
             reverse_start[j] -= 1
             reverse[reverse_start[j]] = i

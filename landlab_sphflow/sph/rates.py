@@ -123,22 +123,24 @@ def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j, inv_ell_i):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def depth_and_partners(n_total, x, y, volume, ell, h, status, order, cell_start, grid,
-                       start, count, partners):
+def depth_and_partners(n_total, n_real, x, y, volume, ell, h, status, order, cell_start,
+                       grid, start, count, partners, one_sided):
     """Depth by SPH summation over the own support, and the partner lists, in one pass.
 
     h_I = sum_J V_J W_IJ (the paper's form after eq. 50) over the particles within the
     support of I (itself included); the partners whose support alone covers I are added by
     :func:`depth_from_reverse`. Each particle, ghosts included, lists its partners (not
     itself) in the slots from ``start[i]``, one-sided ones (beyond the partner's support)
-    as ``-1 - j``, and ``count[i]`` is set to their number. Returns the number of lists
-    that did not fit their slots (then only their first slots are written).
+    as ``-1 - j``, and ``count[i]`` is set to their number, ``one_sided[i]`` to the number of
+    its one-sided entries on real particles (the first ``n_real``). Returns the number of
+    lists that did not fit their slots (then only their first slots are written).
     """
     grid_cols = int(grid[3])
     overflow = 0
     for i in prange(n_total):
         if status[i] == REMOVED:
             count[i] = 0
+            one_sided[i] = 0
             continue
         x_i = x[i]
         y_i = y[i]
@@ -149,6 +151,7 @@ def depth_and_partners(n_total, x, y, volume, ell, h, status, order, cell_start,
         first_slot = start[i]
         room = start[i + 1] - first_slot
         found = 0
+        reaching = 0
         acc = 0.0
         for row in range(row_lo, row_hi + 1):
             first = row * grid_cols  # a row of cells is one run of ``order``
@@ -164,10 +167,16 @@ def depth_and_partners(n_total, x, y, volume, ell, h, status, order, cell_start,
                 if j != i:
                     if found < room:
                         reach_j = SUPPORT * ell_j
-                        partners[first_slot + found] = j if r2 < reach_j * reach_j else -1 - j
+                        if r2 < reach_j * reach_j:
+                            partners[first_slot + found] = j
+                        else:
+                            partners[first_slot + found] = -1 - j
+                            if j < n_real:
+                                reaching += 1
                     found += 1
         h[i] = acc
         count[i] = found
+        one_sided[i] = reaching
         if found > room:
             overflow += 1
     return overflow
