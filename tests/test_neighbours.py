@@ -1,9 +1,12 @@
 """The pair search against brute force: every pair found once, depths equal to the full sum."""
 import numpy as np
 import pytest
+from landlab import RasterModelGrid
 
-from landlab_sphflow.particles import ELL, H, VOL, X, Y, ParticleState
-from landlab_sphflow.sph.integrator import find_pairs_and_depth
+from landlab_sphflow import Frictional, SPHRunout
+from landlab_sphflow.particles import ELL, H, REMOVED, VOL, X, Y, ParticleState
+from landlab_sphflow.sph.boundaries import make_ghosts
+from landlab_sphflow.sph.integrator import evaluate_rates, find_pairs_and_depth
 from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
 from landlab_sphflow.sph.neighbours import MAX_CELLS_PER_PARTICLE, bin_particles, partner_index
 
@@ -62,3 +65,41 @@ def test_cells_coarsen_when_a_few_particles_span_a_large_box():
         col = int((x[i] - grid[0]) / grid[2])
         row = int((y[i] - grid[1]) / grid[2])
         assert cell_of[i] == row * grid[3] + col
+
+
+def test_partner_lists_with_mirror_ghosts_match_brute_force():
+    """In a walled box the lists also hold the mirror ghosts: checked over all columns."""
+    grid = RasterModelGrid((12, 12), xy_spacing=2.0)
+    grid.add_field("topographic__elevation", 0.3 * (22.0 - grid.x_of_node), at="node")
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    rows, cols = np.divmod(np.arange(grid.number_of_nodes), grid.shape[1])
+    mask = (rows >= 1) & (rows < 5) & (cols >= 1) & (cols < 6)  # in a corner of the box
+    sph = SPHRunout(grid, source_mask=mask, source_thickness=1.0, particle_spacing=1.0,
+                    rheology=Frictional(tan_phi=0.3), max_duration=5.0)
+    sim = sph._sim
+    sim.run(2.0)  # moved and thinned: unequal smoothing lengths
+    s, t = sim.state, sim.terrain
+    f, n = s.fields, s.n
+    reach = 2.0 * f[ELL, :n].max()
+    n_total = n + make_ghosts(f, s.status, n, t.kind, t.wall_distance, t.geometry, reach,
+                              s.ghost_source, s.ghost_mirror)  # the same ghosts again
+    assert n_total > n, "no ghost: the case does not test them"
+    # the lists at these smoothing lengths (a step updates them after its rates)
+    s.partners, s.reverse = evaluate_rates(
+        f, s.status, n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror, s.pair_count,
+        s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind, t.wall_distance,
+        t.surfaces, t.geometry, sim.physics, sim.law, sim.rheo_kind, sim.rheo, sim.stress)
+    assert (s.reverse[:s.reverse_start[n]] >= n).any(), "no ghost in a reverse list"
+    live = s.status[:n_total] != REMOVED
+    x, y, ell, vol = f[X, :n_total], f[Y, :n_total], f[ELL, :n_total], f[VOL, :n_total]
+    expected, depth = brute_force(x[live], y[live], ell[live], vol[live])
+    columns = np.flatnonzero(live)
+    for k, i in enumerate(columns[columns < n]):
+        first = s.pair_start[i]
+        own = [partner_index(e) for e in s.partners[first:first + s.pair_count[i]]]
+        reverse = list(s.reverse[s.reverse_start[i]:s.reverse_start[i + 1]])
+        found = own + reverse
+        assert len(found) == len(set(found)), f"particle {i}: a partner listed twice"
+        assert set(found) == set(columns[list(expected[k])]), f"particle {i}: partners differ"
+    real = columns < n
+    np.testing.assert_allclose(f[H, columns[real]], depth[real], rtol=1e-12)
