@@ -223,7 +223,8 @@ def find_pairs_and_depth(fields, status, n, n_total, cell_of, order, source, cou
     """Bin the particles, list every particle's partners and sum the depths.
 
     Returns the ``partners`` and ``reverse`` arrays, new larger ones when the lists
-    outgrew them (the only allocations of a step, and rare).
+    outgrew them (rare; the binning's cell index, at most four cells a particle, is the
+    only array a step allocates every time).
     """
     ell_min = np.inf
     for i in range(n):
