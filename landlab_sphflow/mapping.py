@@ -192,8 +192,8 @@ def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum, w
     A node is reached when its depth exceeds ``threshold``; peak speed and momentum flux
     h v**2 are recorded only while it is. ``volume`` and ``momentum`` are scratch arrays
     that are zero on entry and left zero on exit; ``weights`` is scratch for
-    :func:`spread_kernel`. Only the window of nodes around the
-    particles is visited, so the work follows the flow, not the raster; ``touched``
+    :func:`spread_kernel`. Only the window of nodes around the particles is visited, so
+    the work follows the flow, not the raster; ``touched``
     (``[row_lo, row_hi, col_lo, col_hi]``) grows to cover every window visited.
     """
     row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry, False,
@@ -239,8 +239,8 @@ def window_depth_and_speed(fields, status, n, kind, geometry, reached, volume, m
     ``reached`` (``[row_lo, row_hi, col_lo, col_hi]``) is grown first to cover the nodes the
     particles reach now; ``whole`` maps over the whole grid instead. ``volume`` and
     ``momentum`` are flat scratch arrays, zero on entry and left zero (``weights``: see
-    :func:`spread_kernel`). Returns ``(rows,
-    cols, depth, speed)`` with ``rows`` and ``cols`` the window's slices.
+    :func:`spread_kernel`). Returns ``(rows, cols, depth, speed)`` with ``rows`` and
+    ``cols`` the window's slices.
     """
     grow_window(reached, *map_volume(fields, status, n, kind, geometry, resting_only, volume,
                                      momentum, weights))

@@ -39,10 +39,11 @@ def lazy_zeros(shape, dtype):
     anonymous mapping with normal pages keeps resident only what the engine writes.
     """
     dtype = np.dtype(dtype)
-    buffer = mmap.mmap(-1, max(int(np.prod(shape)) * dtype.itemsize, 1))
+    count = int(np.prod(shape))
+    buffer = mmap.mmap(-1, max(count * dtype.itemsize, 1))
     if hasattr(mmap, "MADV_NOHUGEPAGE"):  # Linux; elsewhere there are no such pages
         buffer.madvise(mmap.MADV_NOHUGEPAGE)
-    return np.frombuffer(buffer, dtype=dtype, count=int(np.prod(shape))).reshape(shape)
+    return np.frombuffer(buffer, dtype=dtype, count=count).reshape(shape)
 
 
 class ParticleState:
@@ -71,7 +72,7 @@ class ParticleState:
         self.fields[ELL, :n] = smoothing_length
         self.fields[HWREL, :n] = saturation
         self.fields[PID, :n] = np.arange(n)
-        self.status = lazy_zeros(columns, np.int8)  # FLOWING
+        self.status = lazy_zeros(columns, np.int8)  # zero is FLOWING
         self.cell_of = lazy_zeros(columns, np.int32)
         self.order = lazy_zeros(columns, np.int32)
         self.ghost_source = lazy_zeros(columns, np.int32)

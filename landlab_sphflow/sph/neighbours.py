@@ -15,8 +15,8 @@ support covers it but not the other way round is a *one-sided* entry, stored as
 ``-1 - j`` (and counted). The partners that reach a particle with their support alone
 come from those entries, turned round by :func:`reverse_partners`. Every pair is found
 exactly, and a particle next to a wide one never searches that wide support. The binning
-and the turning round are serial or in a fixed order, so every list (and every floating-point sum
-over it) is the same whatever the number of threads.
+and the turning round are serial or in a fixed order, so every list (and every
+floating-point sum over it) is the same whatever the number of threads.
 """
 import math
 

@@ -201,7 +201,7 @@ def depth_from_reverse(n_real, x, y, volume, ell, h, reverse_start, reverse):
 def velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i, j, inv_ell_i):
     """Contribution of J to grad v_I: (V_J/h_J)(v_J - v_I) (x) grad W_IJ, as (du/dx, du/dy,
     dv/dx, dv/dy)."""
-    dx, dy, r, g = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j], inv_ell_i)
+    dx, dy, _, g = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j], inv_ell_i)
     s = volume[j] / h[j] * g
     gx = s * dx
     gy = s * dy
