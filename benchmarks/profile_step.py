@@ -18,15 +18,14 @@ import numpy as np
 from numba import njit
 
 from landlab_sphflow.mapping import observe
-from landlab_sphflow.particles import ELL, REMOVED, H, VOL, X, Y
+from landlab_sphflow.particles import ELL, H, REMOVED, VOL, X, Y
 from landlab_sphflow.rheology import FRICTIONAL
+from landlab_sphflow.sph import evaluation as ev
 from landlab_sphflow.sph import integrator as eng
 from landlab_sphflow.sph.boundaries import apply_boundaries, make_ghosts
 from landlab_sphflow.sph.kernels import SUPPORT
-from landlab_sphflow.sph.neighbours import (
-    bin_particles, partner_capacity, reverse_partners, search_window,
-)
-from landlab_sphflow.sph.rates import depth_and_partners, depth_from_reverse
+from landlab_sphflow.sph.neighbours import reverse_partners, search_window
+from landlab_sphflow.sph.rates import depth_from_reverse
 
 from throughput import case
 
@@ -36,9 +35,9 @@ REPEATS = 20
 def stages(sim):
     """(name, callable) for each stage of a step, on the simulation's live state.
 
-    The pair search is split the way :func:`~landlab_sphflow.sph.integrator.
-    find_pairs_and_depth` runs it: bin, own-support search with depth and partner lists,
-    reverse lists, the reverse half of the depth.
+    The pair search is split into the calls of
+    :func:`~landlab_sphflow.sph.evaluation.find_pairs_and_depth`: bin, own-support search
+    with depth and partner lists, reverse lists, the reverse half of the depth.
     """
     s = sim.state
     t = sim.terrain
@@ -55,26 +54,15 @@ def stages(sim):
                                             reach, s.ghost_source, s.ghost_mirror)
 
     def bins():
-        live = st[:n] != REMOVED
-        cell = SUPPORT * f[ELL, :n][live].min()
-        shared["cells"] = bin_particles(f[X], f[Y], st, shared["n_total"], cell, s.cell_of,
-                                        s.order)
+        shared["cells"] = ev.bin_by_smallest_support(f, st, n, shared["n_total"], s.cell_of,
+                                                     s.order)
 
     def own_search():
         grid, cell_start = shared["cells"]
-        n_total = shared["n_total"]
-        fresh = False
-        while True:  # as the engine: a list that outgrew its room makes the pass run again
-            slots = partner_capacity(s.pair_count, s.pair_start, n, n_total, s.ghost_source,
-                                     fresh)
-            if slots > len(s.partners):
-                s.partners = np.empty(slots + slots // 4, dtype=np.int32)
-            if depth_and_partners(n_total, n, f[X], f[Y], f[VOL], f[ELL], f[H], st, s.order,
-                                  cell_start, grid, s.pair_start, s.pair_count, s.partners,
-                                  s.cell_of) == 0:
-                break
-            fresh = True
-        shared["one_sided"] = s.cell_of[:n_total].copy()
+        s.partners = ev.list_partners(f, st, n, shared["n_total"], s.order, cell_start, grid,
+                                      s.ghost_source, s.pair_count, s.pair_start, s.partners,
+                                      s.cell_of)
+        shared["one_sided"] = s.cell_of[:shared["n_total"]].copy()
 
     def reverse():
         s.cell_of[:shared["n_total"]] = shared["one_sided"]  # the counts the search left
@@ -85,8 +73,8 @@ def stages(sim):
         depth_from_reverse(n, f[X], f[Y], f[VOL], f[ELL], f[H], s.reverse_start, s.reverse)
 
     def forces():
-        eng.pair_forces(f, st, n, s.pair_start, s.pair_count, s.partners, s.reverse_start,
-                        s.reverse, sim.stress, sim.physics[eng.RHO])
+        ev.pair_forces(f, st, n, s.pair_start, s.pair_count, s.partners, s.reverse_start,
+                       s.reverse, sim.stress, sim.physics[ev.RHO])
 
     return [
         ("kick and drift", lambda: eng.kick_and_drift(f, st, n, 0.0, sim.physics,
@@ -97,8 +85,8 @@ def stages(sim):
         ("search + depth", own_search),
         ("reverse lists", reverse),
         ("reverse depth", reverse_depth),
-        ("terrain terms", lambda: eng.terrain_terms(f, st, n, t.surfaces, t.geometry,
-                                                    sim.physics, sim.rheo_kind)),
+        ("terrain terms", lambda: ev.terrain_terms(f, st, n, t.surfaces, t.geometry,
+                                                   sim.physics, sim.rheo_kind)),
         ("pair forces", forces),
         ("kick, ell, time step", lambda: eng.finish_step(f, st, n, 0.0, sim.physics,
                                                          sim.rheo_kind, sim.rheo, sim.stress,
@@ -131,8 +119,7 @@ def pair_counts(sim):
     n = s.n
     live = int(np.count_nonzero(s.status[:n] != REMOVED))
     f = s.fields
-    cell = SUPPORT * f[ELL, :n][s.status[:n] != REMOVED].min()
-    grid, cell_start = bin_particles(f[X], f[Y], s.status, n, cell, s.cell_of, s.order)
+    grid, cell_start = ev.bin_by_smallest_support(f, s.status, n, n, s.cell_of, s.order)
     own = s.pair_count[:n][s.status[:n] != REMOVED].sum() / live
     reverse = s.reverse_start[n] / live
     tested = candidates_visited(f[X], f[Y], f[ELL], s.status, n, grid, cell_start) / live

@@ -13,7 +13,8 @@ from .mapping import FOOTPRINT_NODES, window_depth_and_speed
 from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
-from .sph.integrator import advance, evaluate_rates, finish_step
+from .sph.evaluation import evaluate_rates
+from .sph.integrator import advance, finish_step
 
 GRAVITY = 9.81
 CFL_NUMBER = 0.3
@@ -139,8 +140,8 @@ class Simulation:
                 t.wall_distance, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind,
                 self.rheo, self.stress, self.time, t_end, self._dt, chunk,
                 self._scratch_volume, self._scratch_momentum, self._scratch_weights,
-                self.peak_depth,
-                self.peak_speed, self.peak_flux, self.arrival, self.touched, stop_at_rest,
+                self.peak_depth, self.peak_speed, self.peak_flux, self.arrival, self.touched,
+                stop_at_rest,
                 self.entrainment_coefficient,
                 self.erodible_volume, self.eroded_volume,
             )

@@ -6,7 +6,7 @@ from landlab import RasterModelGrid
 from landlab_sphflow import Frictional, SPHRunout
 from landlab_sphflow.particles import ELL, H, REMOVED, VOL, X, Y, ParticleState
 from landlab_sphflow.sph.boundaries import make_ghosts
-from landlab_sphflow.sph.integrator import evaluate_rates, find_pairs_and_depth
+from landlab_sphflow.sph.evaluation import evaluate_rates, find_pairs_and_depth
 from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
 from landlab_sphflow.sph.neighbours import MAX_CELLS_PER_PARTICLE, bin_particles, partner_index
 
