@@ -3,9 +3,9 @@
 Runs the throughput benchmark's plane case (``throughput.case``), steps it a little, then
 calls the compiled stages of one step one by one, many times, and prints the mean time of
 each. The stages are the functions the engine's ``advance`` loop calls, in its order.
-Then the pair counts behind the two pair passes, per real particle: partner-list entries
-(own support), reverse entries, and the candidates the search tests on r**2 (the particles
-in the cells of its window), with the pair rates they give.
+Then the pair counts behind the two pair passes, per real particle: partners within its
+own support, reverse entries, and the candidates both passes evaluate (the particles in
+the cells of its window, each computed in SIMD lanes and masked), with the rates they give.
 
     python benchmarks/profile_step.py                 # 1e5 particles, 2 threads
     python benchmarks/profile_step.py 10000 1         # particles, threads
@@ -24,7 +24,9 @@ from landlab_sphflow.sph import evaluation as ev
 from landlab_sphflow.sph import integrator as eng
 from landlab_sphflow.sph.boundaries import apply_boundaries, make_ghosts
 from landlab_sphflow.sph.kernels import SUPPORT
-from landlab_sphflow.sph.neighbours import reverse_partners, search_window
+from landlab_sphflow.sph.neighbours import (
+    copy_positions_by_cell, copy_rows_by_cell, reverse_partners, search_window,
+)
 from landlab_sphflow.sph.rates import depth_from_reverse
 
 from throughput import case
@@ -36,8 +38,9 @@ def stages(sim):
     """(name, callable) for each stage of a step, on the simulation's live state.
 
     The pair search is split into the calls of
-    :func:`~landlab_sphflow.sph.evaluation.find_pairs_and_depth`: bin, own-support search
-    with depth and partner lists, reverse lists, the reverse half of the depth.
+    :func:`~landlab_sphflow.sph.evaluation.find_pairs_and_depth`: bin, the cell-ordered copy
+    of the positions, own-support depth with the one-sided lists, reverse lists, the
+    reverse half of the depth.
     """
     s = sim.state
     t = sim.terrain
@@ -57,11 +60,14 @@ def stages(sim):
         shared["cells"] = ev.bin_by_smallest_support(f, st, n, shared["n_total"], s.cell_of,
                                                      s.order)
 
+    def copy_positions():
+        copy_positions_by_cell(f, s.order, shared["cells"][1][-1], s.by_cell)
+
     def own_search():
         grid, cell_start = shared["cells"]
-        s.partners = ev.list_partners(f, st, n, shared["n_total"], s.order, cell_start, grid,
-                                      s.ghost_source, s.pair_count, s.pair_start, s.partners,
-                                      s.cell_of)
+        s.partners = ev.list_partners(f, s.by_cell, st, n, shared["n_total"], s.order,
+                                      cell_start, grid, s.ghost_source, s.pair_count,
+                                      s.pair_start, s.partners, s.cell_of)
         shared["one_sided"] = s.cell_of[:shared["n_total"]].copy()
 
     def reverse():
@@ -72,9 +78,14 @@ def stages(sim):
     def reverse_depth():
         depth_from_reverse(n, f[X], f[Y], f[VOL], f[ELL], f[H], s.reverse_start, s.reverse)
 
+    def copy_flow_rows():
+        copy_rows_by_cell(f, s.order, shared["cells"][1][-1], s.by_cell, ev.FLOW_ROWS,
+                          ev.FLOW_ROWS_BY_CELL)
+
     def forces():
-        ev.pair_forces(f, st, n, s.pair_start, s.pair_count, s.partners, s.reverse_start,
-                       s.reverse, sim.stress, sim.physics[ev.RHO])
+        grid, cell_start = shared["cells"]
+        ev.pair_forces(f, s.by_cell, st, n, cell_start, grid, s.reverse_start, s.reverse,
+                       sim.stress, sim.physics[ev.RHO])
 
     return [
         ("kick and drift", lambda: eng.kick_and_drift(f, st, n, 0.0, sim.physics,
@@ -82,11 +93,13 @@ def stages(sim):
         ("boundaries", lambda: apply_boundaries(f, st, n, t.kind, t.geometry)),
         ("ghosts", ghosts),
         ("bin", bins),
+        ("copy x, y, V, ell", copy_positions),
         ("search + depth", own_search),
         ("reverse lists", reverse),
         ("reverse depth", reverse_depth),
         ("terrain terms", lambda: ev.terrain_terms(f, st, n, t.surfaces, t.geometry,
                                                    sim.physics, sim.rheo_kind)),
+        ("copy v, c, p, h", copy_flow_rows),
         ("pair forces", forces),
         ("kick, ell, time step", lambda: eng.finish_step(f, st, n, 0.0, sim.physics,
                                                          sim.rheo_kind, sim.rheo, sim.stress,
@@ -99,31 +112,38 @@ def stages(sim):
 
 
 @njit(cache=True)
-def candidates_visited(x, y, ell, status, n, grid, cell_start):
-    """Candidates each of the first ``n`` particles' search tests (the engine's window)."""
+def candidates_visited(x, y, ell, status, n, grid, cell_start, order):
+    """Candidates the first ``n`` particles' passes evaluate (the engine's windows), and
+    how many of them lie within the particle's support (its own-support pairs)."""
     total = 0
+    inside = 0
     n_cols = int(grid[3])
     for i in range(n):
         if status[i] == REMOVED:
             continue
-        row_lo, row_hi, col_lo, col_hi = search_window(x[i], y[i], SUPPORT * ell[i], grid)
+        reach = SUPPORT * ell[i]
+        row_lo, row_hi, col_lo, col_hi = search_window(x[i], y[i], reach, grid)
         for row in range(row_lo, row_hi + 1):
             first = row * n_cols
-            total += cell_start[first + col_hi + 1] - cell_start[first + col_lo]
-    return total
+            for k in range(cell_start[first + col_lo], cell_start[first + col_hi + 1]):
+                j = order[k]
+                total += 1
+                if j != i and (x[i] - x[j]) ** 2 + (y[i] - y[j]) ** 2 < reach * reach:
+                    inside += 1
+    return total, inside
 
 
 def pair_counts(sim):
-    """Per live real particle: own-list entries, reverse entries, candidates tested."""
+    """Per live real particle: own-support partners, reverse entries, candidates evaluated."""
     s = sim.state
     n = s.n
     live = int(np.count_nonzero(s.status[:n] != REMOVED))
     f = s.fields
     grid, cell_start = ev.bin_by_smallest_support(f, s.status, n, n, s.cell_of, s.order)
-    own = s.pair_count[:n][s.status[:n] != REMOVED].sum() / live
+    tested, own = candidates_visited(f[X], f[Y], f[ELL], s.status, n, grid, cell_start,
+                                     s.order)
     reverse = s.reverse_start[n] / live
-    tested = candidates_visited(f[X], f[Y], f[ELL], s.status, n, grid, cell_start) / live
-    return own, reverse, tested
+    return own / live, reverse, tested / live
 
 
 def time_stages(named_calls, repeats=REPEATS):
@@ -155,11 +175,11 @@ def main(n_particles=100_000, threads=2):
     ms = dict(timed)
     own, reverse, tested = pair_counts(sim)  # the ghosts (if any) are left out here
     n = sim.state.n
-    print(f"per particle: {own:.1f} own-list partners + {reverse:.1f} reverse = "
-          f"{own + reverse:.1f} pair entries; {tested:.1f} candidates tested")
-    print(f"  search + depth: {n * tested / ms['search + depth'] / 1e3:.0f}e6 candidates/s, "
-          f"{n * own / ms['search + depth'] / 1e3:.0f}e6 own pairs/s")
-    print(f"  pair forces: {n * (own + reverse) / ms['pair forces'] / 1e3:.0f}e6 pair entries/s")
+    print(f"per particle: {own:.1f} own-support partners + {reverse:.1f} reverse = "
+          f"{own + reverse:.1f} pairs; {tested:.1f} candidates evaluated (own support's cells)")
+    for stage in ("search + depth", "pair forces"):
+        print(f"  {stage}: {n * tested / ms[stage] / 1e3:.0f}e6 candidates/s, "
+              f"{n * (own + reverse) / ms[stage] / 1e3:.0f}e6 pairs/s")
 
 if __name__ == "__main__":
     args = [int(a) for a in sys.argv[1:]]

@@ -21,14 +21,20 @@ PID = 25
 """Row holding each particle's index at seeding: the engine reorders columns by cell."""
 N_FIELDS = 26
 
+CX, CY, CVOL, CELL, CINV, CVX, CVY, CCS, CPF, CH, CSXX, CSXY, CSYY = range(13)
+"""Rows of ``ParticleState.by_cell``: the fields the pair loops read (and 1/ell), copied in
+cell order every step, so that a row of cells is one contiguous run of memory the loops
+can walk in SIMD lanes (see :mod:`~landlab_sphflow.sph.neighbours`)."""
+N_CELL_ROWS = 13
+
 FLOWING = 0
 RESTING = 1
 REMOVED = 2
 
 GHOST_FACTOR = 4
 """Columns reserved per real particle: itself and its up to three mirror ghosts."""
-PARTNERS_PER_PARTICLE = 28
-"""Partner-list slots first allocated per real particle (the engine grows them if needed)."""
+ONE_SIDED_PER_PARTICLE = 4
+"""One-sided list slots first allocated per real particle (the engine grows them if needed)."""
 
 
 def lazy_zeros(shape, dtype):
@@ -77,10 +83,11 @@ class ParticleState:
         self.order = lazy_zeros(columns, np.int32)
         self.ghost_source = lazy_zeros(columns, np.int32)
         self.ghost_mirror = lazy_zeros(columns, np.int8)
-        # partner lists (see sph.neighbours): counts, first slots, entries; reverse lists
+        self.by_cell = lazy_zeros((N_CELL_ROWS, columns), np.float64)
+        # one-sided lists (see sph.neighbours): counts, first slots, entries; reverse lists
         self.pair_count = lazy_zeros(columns, np.int32)
         self.pair_start = lazy_zeros(columns + 1, np.int64)
-        self.partners = lazy_zeros(PARTNERS_PER_PARTICLE * columns // GHOST_FACTOR, np.int32)
+        self.partners = lazy_zeros(ONE_SIDED_PER_PARTICLE * columns // GHOST_FACTOR, np.int32)
         self.reverse_start = np.zeros(n + 1, dtype=np.int64)
         self.reverse = np.zeros(max(n // 8, 16), dtype=np.int32)
 

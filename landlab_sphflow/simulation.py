@@ -107,10 +107,10 @@ class Simulation:
             return math.inf
         t = self.terrain
         s.partners, s.reverse = evaluate_rates(
-            s.fields, s.status, s.n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
-            s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind,
-            t.wall_distance, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind,
-            self.rheo, self.stress,
+            s.fields, s.by_cell, s.status, s.n, s.cell_of, s.order, s.ghost_source,
+            s.ghost_mirror, s.pair_count, s.pair_start, s.partners, s.reverse_start,
+            s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
+            self.law, self.rheo_kind, self.rheo, self.stress,
         )
         return finish_step(s.fields, s.status, s.n, 0.0, self.physics, self.rheo_kind,
                            self.rheo, self.stress, self.law, t.geometry)
@@ -135,10 +135,10 @@ class Simulation:
             t_before = self.time
             (self.time, self._dt, steps, outflow, self.at_rest, s.partners,
              s.reverse) = advance(
-                s.fields, s.status, s.n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
-                s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind,
-                t.wall_distance, t.surfaces, t.geometry, self.physics, self.law, self.rheo_kind,
-                self.rheo, self.stress, self.time, t_end, self._dt, chunk,
+                s.fields, s.by_cell, s.status, s.n, s.cell_of, s.order, s.ghost_source,
+                s.ghost_mirror, s.pair_count, s.pair_start, s.partners, s.reverse_start,
+                s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
+                self.law, self.rheo_kind, self.rheo, self.stress, self.time, t_end, self._dt, chunk,
                 self._scratch_volume, self._scratch_momentum, self._scratch_weights,
                 self.peak_depth, self.peak_speed, self.peak_flux, self.arrival, self.touched,
                 stop_at_rest,

@@ -1,4 +1,5 @@
-"""The pair search against brute force: every pair found once, depths equal to the full sum."""
+"""The pair search against brute force: one-sided and reverse lists exact, depths equal to
+the full sum (own support over the cells, plus the reverse lists)."""
 import numpy as np
 import pytest
 from landlab import RasterModelGrid
@@ -8,22 +9,35 @@ from landlab_sphflow.particles import ELL, H, REMOVED, VOL, X, Y, ParticleState
 from landlab_sphflow.sph.boundaries import make_ghosts
 from landlab_sphflow.sph.evaluation import evaluate_rates, find_pairs_and_depth
 from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
-from landlab_sphflow.sph.neighbours import MAX_CELLS_PER_PARTICLE, bin_particles, partner_index
+from landlab_sphflow.sph.neighbours import MAX_CELLS_PER_PARTICLE, bin_particles
 
 
 def brute_force(x, y, ell, volume):
-    """Partners (either support covers the other) and SPH depths, all pairs."""
-    n = len(x)
+    """All pairs: each particle's one-sided partners (within its support, beyond theirs),
+    its reverse partners (within theirs only), and the SPH depths."""
     r = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
-    reach = SUPPORT * np.maximum(ell[:, None], ell[None, :])
-    partners = [set(np.flatnonzero((r[i] < reach[i]) & (np.arange(n) != i))) for i in range(n)]
+    reach = SUPPORT * ell
+    own = r < reach[:, None]  # own[i, j]: j within the support of i
+    one_sided = [set(np.flatnonzero(own[i] & ~own[:, i])) for i in range(len(x))]
+    reverse = [set(np.flatnonzero(own[:, i] & ~own[i])) for i in range(len(x))]
     w = np.array([[0.5 * (kernel_w(r[i, j], ell[i]) + kernel_w(r[i, j], ell[j]))
-                   for j in range(n)] for i in range(n)])
-    return partners, w @ volume
+                   for j in range(len(x))] for i in range(len(x))])
+    return one_sided, reverse, w @ volume
+
+
+def check_lists(s, i, one_sided, reverse):
+    """Particle i's one-sided and reverse lists hold exactly the given partners, once each."""
+    first = s.pair_start[i]
+    listed = list(s.partners[first:first + s.pair_count[i]])
+    turned = list(s.reverse[s.reverse_start[i]:s.reverse_start[i + 1]])
+    assert len(listed) == len(set(listed)), f"particle {i}: a one-sided partner listed twice"
+    assert len(turned) == len(set(turned)), f"particle {i}: a reverse partner listed twice"
+    assert set(listed) == one_sided, f"particle {i}: one-sided partners differ"
+    assert set(turned) == reverse, f"particle {i}: reverse partners differ"
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_partner_lists_hold_every_pair_once_and_depths_match(seed):
+def test_one_sided_and_reverse_lists_and_depths_match_brute_force(seed):
     rng = np.random.default_rng(seed)
     n = 400
     x = rng.uniform(0.0, 40.0, n)
@@ -34,19 +48,14 @@ def test_partner_lists_hold_every_pair_once_and_depths_match(seed):
     ell[wide] = rng.uniform(1.0, 6.0, wide.sum())  # thin-sheet particles: wide supports
     s = ParticleState(x, y, volume, ell)
     s.partners = s.partners[:10]  # too few slots: the lists must grow
-    s.partners, s.reverse = find_pairs_and_depth(
-        s.fields, s.status, n, n, s.cell_of, s.order, s.ghost_source, s.pair_count,
-        s.pair_start, s.partners, s.reverse_start, s.reverse)
-    assert len(s.partners) > 10, "the partner lists did not grow"
+    _, _, s.partners, s.reverse = find_pairs_and_depth(
+        s.fields, s.by_cell, s.status, n, n, s.cell_of, s.order, s.ghost_source,
+        s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse)
+    assert len(s.partners) > 10, "the one-sided lists did not grow"
     assert s.reverse_start[n] > 0, "no one-sided pair: the reverse lists went untested"
-    expected, depth = brute_force(x, y, ell, volume)
+    one_sided, reverse, depth = brute_force(x, y, ell, volume)
     for i in range(n):
-        first = s.pair_start[i]
-        own = [partner_index(e) for e in s.partners[first:first + s.pair_count[i]]]
-        reverse = list(s.reverse[s.reverse_start[i]:s.reverse_start[i + 1]])
-        found = own + reverse
-        assert len(found) == len(set(found)), f"particle {i}: a partner listed twice"
-        assert set(found) == expected[i], f"particle {i}: partners differ from brute force"
+        check_lists(s, i, one_sided[i], reverse[i])
     np.testing.assert_allclose(s.fields[H, :n], depth, rtol=1e-12)
     assert np.all(s.fields[[X, Y, VOL, ELL], :n] == np.array([x, y, volume, ell]))
 
@@ -86,20 +95,15 @@ def test_partner_lists_with_mirror_ghosts_match_brute_force():
     assert n_total > n, "no ghost: the case does not test them"
     # the lists at these smoothing lengths (a step updates them after its rates)
     s.partners, s.reverse = evaluate_rates(
-        f, s.status, n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror, s.pair_count,
-        s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind, t.wall_distance,
+        f, s.by_cell, s.status, n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
+        s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind, t.wall_distance,
         t.surfaces, t.geometry, sim.physics, sim.law, sim.rheo_kind, sim.rheo, sim.stress)
     assert (s.reverse[:s.reverse_start[n]] >= n).any(), "no ghost in a reverse list"
     live = s.status[:n_total] != REMOVED
     x, y, ell, vol = f[X, :n_total], f[Y, :n_total], f[ELL, :n_total], f[VOL, :n_total]
-    expected, depth = brute_force(x[live], y[live], ell[live], vol[live])
+    one_sided, reverse, depth = brute_force(x[live], y[live], ell[live], vol[live])
     columns = np.flatnonzero(live)
     for k, i in enumerate(columns[columns < n]):
-        first = s.pair_start[i]
-        own = [partner_index(e) for e in s.partners[first:first + s.pair_count[i]]]
-        reverse = list(s.reverse[s.reverse_start[i]:s.reverse_start[i + 1]])
-        found = own + reverse
-        assert len(found) == len(set(found)), f"particle {i}: a partner listed twice"
-        assert set(found) == set(columns[list(expected[k])]), f"particle {i}: partners differ"
+        check_lists(s, i, set(columns[list(one_sided[k])]), set(columns[list(reverse[k])]))
     real = columns < n
     np.testing.assert_allclose(f[H, columns[real]], depth[real], rtol=1e-12)

@@ -6,28 +6,41 @@ terms (normal gravity, slope gravity, the pore-pressure cap), the Bingham in-pla
 :func:`evaluate_rates` runs them in order; the integrator calls it once a step. Also defines
 the layout of the ``physics`` and ``law`` parameter arrays the engine passes around.
 """
+import math
+
 import numpy as np
 from numba import njit, prange
 
 from ..particles import (
-    AX, AY, CS, DUDX, DUDY, DVDX, DVDY, ELL, GN, H, HWREL, MUEFF, P1, PF, REMOVED, SIGNAL,
-    SXX, SXY, SYY, VOL, VX, VY, X, Y,
+    AX, AY, CCS, CELL, CH, CINV, CPF, CS, CSXX, CSXY, CSYY, CVOL, CVX, CVY, CX, CY, DUDX,
+    DUDY, DVDX, DVDY, ELL, GN, H, HWREL, MUEFF, P1, PF, REMOVED, SIGNAL, SXX, SXY, SYY, VOL,
+    VX, VY, X, Y,
 )
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import MIRROR_X, MIRROR_Y, make_ghosts
 from .kernels import SUPPORT
-from .neighbours import bin_particles, partner_capacity, partner_index, reverse_partners
-from .rates import (
-    PAIR_FASTMATH, artificial_viscosity_pair, bingham_depth_averaged_stress, depth_and_partners,
-    depth_from_reverse, normal_gravity, pair_kernel, pore_pressure_limit, pressure_coefficient,
-    pressure_pair, signal_speed, slope_gravity, stress_pair, velocity_gradient, wave_speed,
+from .neighbours import (
+    bin_particles, copy_positions_by_cell, copy_rows_by_cell, partner_capacity,
+    reverse_partners, search_window,
 )
+from .rates import (
+    artificial_viscosity_pair, bingham_depth_averaged_stress, depth_and_partners,
+    depth_from_reverse, normal_gravity, pore_pressure_limit, pressure_coefficient,
+    pressure_pair, signal_speed, slope_gravity, stress_pair, symmetric_gradient_factor,
+    velocity_gradient, wave_speed,
+)
+from .simd import PAIR_ERROR_MODEL, PAIR_FASTMATH, maximum
 
 # physics: array of scalars passed to the engine
 G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED = range(6)
 # smoothing-length law ell = ell0 * (V / (area h))**alpha, clipped to [min, max]
 ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX = range(5)
+# fields the pair loops read from the cell-ordered copy, and their rows there
+FLOW_ROWS = np.array([VX, VY, CS, PF, H])
+FLOW_ROWS_BY_CELL = np.array([CVX, CVY, CCS, CPF, CH])
+STRESS_ROWS = np.array([SXX, SXY, SYY])
+STRESS_ROWS_BY_CELL = np.array([CSXX, CSXY, CSYY])
 BINGHAM_RATE_FLOOR_FACTOR = 1.0
 """The yield part of the Bingham in-plane viscosity is capped at this many times mu."""
 
@@ -83,65 +96,111 @@ def sync_ghosts(fields, n, n_total, source, mirror, rows):
 
 
 @njit(cache=True, inline="always")
-def pair_terms(fields, i, j, stress, rho, inv_ell_i):
-    """Acceleration of i from its pair with j (pressure, viscosity, stress) and their signal
-    speed. The stress term only if ``stress`` is not None; ``inv_ell_i`` is 1 / l_i."""
-    xij, yij, r, g = pair_kernel(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j],
-                                 fields[ELL, i], fields[ELL, j], inv_ell_i)
-    if r <= 0.0 or g == 0.0:
-        return 0.0, 0.0, 0.0
-    vxij = fields[VX, i] - fields[VX, j]
-    vyij = fields[VY, i] - fields[VY, j]
-    vr = vxij * xij + vyij * yij
-    signal = signal_speed(fields[CS, i], fields[CS, j], vr, r)
-    dwx = g * xij
-    dwy = g * yij
-    v_j = fields[VOL, j]
-    ax, ay = pressure_pair(fields[PF, i], fields[PF, j], v_j, dwx, dwy)
-    qx, qy = artificial_viscosity_pair(
-        vr, r * r, 0.5 * (fields[ELL, i] + fields[ELL, j]),
-        0.5 * (fields[CS, i] + fields[CS, j]), 0.5 * (fields[H, i] + fields[H, j]), v_j,
-        dwx, dwy,
-    )
+def pair_acceleration(dx, dy, r2, inv_ell_i, inv_ell_j, ell_i, ell_j, dvx, dvy, c_i, c_j,
+                      p_i, p_j, h_i, h_j, v_j, s_i, s_j, stress, rho):
+    """Acceleration of I from its pair with J (pressure, viscosity, stress) and their signal
+    speed. ``dx, dy, dvx, dvy``: x_IJ and v_IJ; ``p``: p/h**2; ``s_i, s_j``: the stresses
+    (sxx, sxy, syy), used only if ``stress`` is not None. Branch-free."""
+    r = math.sqrt(r2)
+    g = symmetric_gradient_factor(r, inv_ell_i, inv_ell_j)
+    vr = dvx * dx + dvy * dy
+    dwx = g * dx
+    dwy = g * dy
+    ax, ay = pressure_pair(p_i, p_j, v_j, dwx, dwy)
+    qx, qy = artificial_viscosity_pair(vr, r2, 0.5 * (ell_i + ell_j), 0.5 * (c_i + c_j),
+                                       0.5 * (h_i + h_j), v_j, dwx, dwy)
     ax += qx
     ay += qy
     if stress is not None:
-        sx, sy = stress_pair(
-            fields[SXX, i], fields[SXY, i], fields[SYY, i],
-            fields[SXX, j], fields[SXY, j], fields[SYY, j],
-            fields[H, i], fields[H, j], v_j, rho, dwx, dwy,
-        )
+        sx, sy = stress_pair(s_i[0], s_i[1], s_i[2], s_j[0], s_j[1], s_j[2], h_i, h_j, v_j,
+                             rho, dwx, dwy)
         ax += sx
         ay += sy
+    return ax, ay, signal_speed(c_i, c_j, vr, r)
+
+
+@njit(cache=True, inline="always")
+def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fields, i,
+                   reach2, stress, rho):
+    """Pair accelerations of particle i and its largest signal speed over one run of
+    cell-ordered candidates within its support (branch-free, so in SIMD lanes)."""
+    x_i = fields[X, i]
+    y_i = fields[Y, i]
+    vx_i = fields[VX, i]
+    vy_i = fields[VY, i]
+    ell_i = fields[ELL, i]
+    inv_ell_i = 1.0 / ell_i
+    c_i = fields[CS, i]
+    p_i = fields[PF, i]
+    h_i = fields[H, i]
+    s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
+    ax = 0.0
+    ay = 0.0
+    signal = 0.0
+    for k in range(len(x)):
+        dx = x_i - x[k]
+        dy = y_i - y[k]
+        r2 = dx * dx + dy * dy
+        px, py, pair_signal = pair_acceleration(
+            dx, dy, r2, inv_ell_i, inv_ell[k], ell_i, ell[k], vx_i - vx[k], vy_i - vy[k],
+            c_i, c[k], p_i, p[k], h_i, h[k], vol[k], s_i, (sxx[k], sxy[k], syy[k]), stress,
+            rho)
+        inside = r2 < reach2
+        ax += px if inside else 0.0
+        ay += py if inside else 0.0
+        signal = maximum(signal, pair_signal if inside else 0.0)
     return ax, ay, signal
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def pair_forces(fields, status, n, start, count, partners, reverse_start, reverse, stress, rho):
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
+def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, stress,
+                rho):
     """Add the pair terms (pressure, artificial viscosity, stress) to the accelerations.
 
-    Partners come from each particle's list and its reverse list (see
-    :mod:`~landlab_sphflow.sph.neighbours`). Also records each particle's largest pair
-    signal speed (row ``SIGNAL``) for the CFL step.
+    Partners: the own support, row by row of cells over the cell-ordered copy, then the
+    reverse list (see :mod:`~landlab_sphflow.sph.neighbours`). Also records each
+    particle's largest pair signal speed (row ``SIGNAL``) for the CFL step.
     """
+    grid_cols = int(grid[3])
+    cx, cy, cvx, cvy, cell, cinv = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
+                                    by_cell[CELL], by_cell[CINV])
+    ccs, cpf, ch, cvol = by_cell[CCS], by_cell[CPF], by_cell[CH], by_cell[CVOL]
+    csxx, csxy, csyy = by_cell[CSXX], by_cell[CSXY], by_cell[CSYY]
     for i in prange(n):
         if status[i] == REMOVED:
             continue
         ax = 0.0
         ay = 0.0
         signal = 0.0
+        reach = SUPPORT * fields[ELL, i]
+        row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i], reach,
+                                                       grid)
+        for row in range(row_lo, row_hi + 1):
+            first = row * grid_cols
+            a = cell_start[first + col_lo]
+            b = cell_start[first + col_hi + 1]
+            px, py, run_signal = own_forces_run(
+                cx[a:b], cy[a:b], cvx[a:b], cvy[a:b], cell[a:b], cinv[a:b], ccs[a:b],
+                cpf[a:b], ch[a:b], cvol[a:b], csxx[a:b], csxy[a:b], csyy[a:b], fields, i,
+                reach * reach, stress, rho)
+            ax += px
+            ay += py
+            signal = maximum(signal, run_signal)
         inv_ell_i = 1.0 / fields[ELL, i]
-        for k in range(start[i], start[i] + count[i]):
-            px, py, pair_signal = pair_terms(fields, i, partner_index(partners[k]), stress, rho,
-                                             inv_ell_i)
-            ax += px
-            ay += py
-            signal = max(signal, pair_signal)
+        s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
         for k in range(reverse_start[i], reverse_start[i + 1]):
-            px, py, pair_signal = pair_terms(fields, i, reverse[k], stress, rho, inv_ell_i)
+            j = reverse[k]
+            px, py, pair_signal = pair_acceleration(
+                fields[X, i] - fields[X, j], fields[Y, i] - fields[Y, j],
+                (fields[X, i] - fields[X, j]) ** 2 + (fields[Y, i] - fields[Y, j]) ** 2,
+                inv_ell_i, 1.0 / fields[ELL, j], fields[ELL, i], fields[ELL, j],
+                fields[VX, i] - fields[VX, j], fields[VY, i] - fields[VY, j],
+                fields[CS, i], fields[CS, j], fields[PF, i], fields[PF, j], fields[H, i],
+                fields[H, j], fields[VOL, j], s_i, (fields[SXX, j], fields[SXY, j],
+                                                    fields[SYY, j]), stress, rho)
             ax += px
             ay += py
-            signal = max(signal, pair_signal)
+            signal = maximum(signal, pair_signal)
         fields[AX, i] += ax
         fields[AY, i] += ay
         fields[SIGNAL, i] = signal
@@ -160,9 +219,9 @@ def bin_by_smallest_support(fields, status, n, n_total, cell_of, order):
 
 
 @njit(cache=True)
-def list_partners(fields, status, n, n_total, order, cell_start, grid, source, count, start,
-                  partners, one_sided):
-    """Partner lists and own-support depths (:func:`depth_and_partners`), with room made.
+def list_partners(fields, by_cell, status, n, n_total, order, cell_start, grid, source, count,
+                  start, partners, one_sided):
+    """One-sided lists and own-support depths (:func:`depth_and_partners`), with room made.
 
     A list that outgrew its room makes the pass run again with the counts just found.
     Returns the ``partners`` array, a new larger one when the lists outgrew it.
@@ -172,38 +231,39 @@ def list_partners(fields, status, n, n_total, order, cell_start, grid, source, c
         slots = partner_capacity(count, start, n, n_total, source, fresh)
         if slots > len(partners):
             partners = np.empty(slots + slots // 4, dtype=np.int32)
-        overflow = depth_and_partners(n_total, n, fields[X], fields[Y], fields[VOL],
-                                      fields[ELL], fields[H], status, order, cell_start, grid,
-                                      start, count, partners, one_sided)
+        overflow = depth_and_partners(n_total, n, by_cell, fields[H], status, order,
+                                      cell_start, grid, start, count, partners, one_sided)
         if overflow == 0:
             return partners
         fresh = True  # the counts are now those at these positions: the next pass fits
 
 
 @njit(cache=True)
-def find_pairs_and_depth(fields, status, n, n_total, cell_of, order, source, count, start,
-                         partners, reverse_start, reverse):
-    """Bin the particles, list every particle's partners and sum the depths.
+def find_pairs_and_depth(fields, by_cell, status, n, n_total, cell_of, order, source, count,
+                         start, partners, reverse_start, reverse):
+    """Bin the particles, copy their positions in cell order, list every particle's
+    one-sided partners and sum the depths.
 
-    Returns the ``partners`` and ``reverse`` arrays, new larger ones when the lists
-    outgrew them (rare; the binning's cell index, at most four cells a particle, is the
-    only array a step allocates every time).
+    Returns ``(grid, cell_start, partners, reverse)``: the cells, and the list arrays (new
+    larger ones when the lists outgrew them; rare). The binning's cell index, at most four
+    cells a particle, is the only array a step allocates every time.
     """
     grid, cell_start = bin_by_smallest_support(fields, status, n, n_total, cell_of, order)
+    copy_positions_by_cell(fields, order, cell_start[-1], by_cell)
     # cell_of, free once the particles are binned, takes each list's one-sided count
-    partners = list_partners(fields, status, n, n_total, order, cell_start, grid, source,
-                             count, start, partners, cell_of)
+    partners = list_partners(fields, by_cell, status, n, n_total, order, cell_start, grid,
+                             source, count, start, partners, cell_of)
     reverse = reverse_partners(n, n_total, start, count, partners, reverse_start, reverse,
                                cell_of)
     depth_from_reverse(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
                        reverse_start, reverse)
-    return partners, reverse
+    return grid, cell_start, partners, reverse
 
 
 @njit(cache=True)
-def evaluate_rates(fields, status, n, cell_of, order, source, mirror, count, start, partners,
-                   reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics,
-                   law, rheo_kind, rheo, stress):
+def evaluate_rates(fields, by_cell, status, n, cell_of, order, source, mirror, count, start,
+                   partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry,
+                   physics, law, rheo_kind, rheo, stress):
     """All rates at the current positions (accelerations, depths, stresses, signal speeds).
 
     ``stress`` is the rheology's parameters if it has an in-plane stress (Bingham with eq.
@@ -220,18 +280,18 @@ def evaluate_rates(fields, status, n, cell_of, order, source, mirror, count, sta
     n_ghosts = make_ghosts(fields, status, n, kind, wall_distance, geometry, 2.0 * ell_max,
                            source, mirror)
     n_total = n + n_ghosts
-    partners, reverse = find_pairs_and_depth(fields, status, n, n_total, cell_of, order,
-                                             source, count, start, partners, reverse_start,
-                                             reverse)
+    grid, cell_start, partners, reverse = find_pairs_and_depth(
+        fields, by_cell, status, n, n_total, cell_of, order, source, count, start, partners,
+        reverse_start, reverse)
     terrain_terms(fields, status, n, surfaces, geometry, physics, rheo_kind)
     sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
+    binned = cell_start[-1]
+    copy_rows_by_cell(fields, order, binned, by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
     if stress is not None:
-        velocity_gradient(n, fields[X], fields[Y], fields[VX], fields[VY], fields[VOL],
-                          fields[H], fields[ELL], status, start, count, partners,
-                          reverse_start, reverse, fields[DUDX], fields[DUDY], fields[DVDX],
-                          fields[DVDY])
+        velocity_gradient(n, fields, by_cell, status, cell_start, grid, reverse_start, reverse)
         bingham_stresses(fields, status, n, stress)
         sync_ghosts(fields, n, n_total, source, mirror, (SXX, SXY, SYY))
-    pair_forces(fields, status, n, start, count, partners, reverse_start, reverse, stress,
+        copy_rows_by_cell(fields, order, binned, by_cell, STRESS_ROWS, STRESS_ROWS_BY_CELL)
+    pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, stress,
                 physics[RHO])
     return partners, reverse

@@ -156,8 +156,8 @@ def freeze(fields, status, n):
 
 
 @njit(cache=True)
-def advance(fields, status, n, cell_of, order, source, mirror, count, start, partners,
-            reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
+def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, start,
+            partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
             rheo_kind, rheo, stress, t, t_end, dt, max_steps, acc_volume, acc_momentum,
             acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched, stop_at_rest,
             entrainment_coefficient, erodible_volume, eroded_volume):
@@ -189,9 +189,9 @@ def advance(fields, status, n, cell_of, order, source, mirror, count, start, par
         if steps % SORT_INTERVAL == 0:
             sort_by_cell(fields, status, n, SUPPORT * law[ELL0], cell_of, order, count)
         partners, reverse = evaluate_rates(
-            fields, status, n, cell_of, order, source, mirror, count, start, partners,
-            reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
-            rheo_kind, rheo, stress)
+            fields, by_cell, status, n, cell_of, order, source, mirror, count, start,
+            partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics,
+            law, rheo_kind, rheo, stress)
         dt = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo, stress, law,
                          geometry)
         t += step

@@ -32,11 +32,10 @@ def kernel_w(r, ell):
 @njit(cache=True, inline="always")
 def kernel_w_reciprocal(r, inv_ell):
     """W(r, ell) from 1/ell: the pair loops take each particle's reciprocal once, not per
-    pair (a division costs several multiplications)."""
+    pair (a division costs several multiplications). Branch-free (zero beyond the support
+    through the clipped factor), so loops over candidates can run in SIMD lanes."""
     q = r * inv_ell
-    if q >= SUPPORT:
-        return 0.0
-    t = 1.0 - 0.5 * q
+    t = max(1.0 - 0.5 * q, 0.0)
     return _SIGMA * inv_ell * inv_ell * t * t * t * t * (1.0 + 2.0 * q)
 
 
@@ -45,11 +44,10 @@ def kernel_gradient_factor(r, inv_ell):
     """(1/r) dW/dr(r, ell) in 1/m**4, from 1/ell: grad W = this times the separation vector.
 
     dW/dr carries a factor q = r/ell, so over r it needs no division by r and stays finite
-    at r = 0 (where the gradient, factor times a zero vector, is zero).
+    at r = 0 (where the gradient, factor times a zero vector, is zero). Branch-free, zero
+    beyond the support.
     """
     q = r * inv_ell
-    if q >= SUPPORT:
-        return 0.0
-    t = 1.0 - 0.5 * q
+    t = max(1.0 - 0.5 * q, 0.0)
     inv_ell2 = inv_ell * inv_ell
     return -5.0 * _SIGMA * inv_ell2 * inv_ell2 * t * t * t

@@ -1,36 +1,38 @@
-"""Cell linked lists by counting sort, and each particle's list of pair partners.
+"""Cell linked lists by counting sort, the cell-ordered copy, and the one-sided lists.
 
 Particles are binned into square cells of side ``cell_size`` over the bounding box of the
 live particles only, so the cost follows the flow and not the raster. ``order`` lists
 particle indices cell by cell, row by row of cells; the particles of cell ``c`` are
 ``order[cell_start[c]:cell_start[c + 1]]``, and a run of cells along a row is one run of
-``order``. The engine's cells are one support of the smallest smoothing length wide
-(measured: half-support cells visited with the circle trimmed row by row cut the candidates
-by 35-40 % on the parabola, yet ran no faster there and 5-15 % slower on the plane).
+``order``. The fields the pair loops read are copied in that order every step
+(:func:`copy_positions_by_cell`, :func:`copy_rows_by_cell`): each row of cells of a
+search window is then one contiguous run of memory, which the loops walk branch-free in
+SIMD lanes (every candidate evaluated, those outside the support masked). The engine's
+cells are one support of the smallest smoothing length wide.
 
 With variable smoothing lengths a pair interacts if either support covers the other
-particle. Each particle searches the cells within its own support only and lists the
-partners it finds there (:func:`partner_capacity` sizes the lists); a partner whose
-support covers it but not the other way round is a *one-sided* entry, stored as
-``-1 - j`` (and counted). The partners that reach a particle with their support alone
-come from those entries, turned round by :func:`reverse_partners`. Every pair is found
-exactly, and a particle next to a wide one never searches that wide support. The binning
-and the turning round are serial or in a fixed order, so every list (and every
-floating-point sum over it) is the same whatever the number of threads.
+particle. Each particle sums over the cells within its own support only; a candidate
+inside it whose own support does not reach back is a *one-sided* partner, and the
+particle lists those (:func:`partner_capacity` sizes the lists). The partners that reach a
+particle with their support alone come from those entries, turned round by
+:func:`reverse_partners`. Every pair is found exactly, and a particle next to a wide one
+never searches that wide support. The binning and the turning round are serial or in a
+fixed order, so every list (and every floating-point sum over it) is the same whatever
+the number of threads.
 """
 import math
 
 import numpy as np
 from numba import njit, prange
 
-from ..particles import REMOVED, X, Y
+from ..particles import CELL, CINV, CVOL, CX, CY, ELL, REMOVED, VOL, X, Y
 
 MAX_CELLS_PER_PARTICLE = 4
 """Cells are made coarser (doubled) until there are at most this many per binned particle,
 so a thin flow spread over a large box cannot make the cell index outgrow the particles."""
 PARTNER_SLACK = 8
-"""A list has room for its last count plus 1/PARTNER_SLACK of it (and two): a list that
-outgrows it makes the pass run again with the new counts."""
+"""A one-sided list has room for its last count plus 1/PARTNER_SLACK of it (and two): a
+list that outgrows it makes the pass run again with the new counts."""
 
 
 @njit(cache=True)
@@ -97,15 +99,31 @@ def search_window(x, y, radius, grid):
     return row_lo, row_hi, col_lo, col_hi
 
 
-@njit(cache=True, inline="always")
-def partner_index(entry):
-    """The particle of a partner-list entry (one-sided entries are stored as ``-1 - j``)."""
-    return entry if entry >= 0 else -1 - entry
+@njit(cache=True, parallel=True)
+def copy_positions_by_cell(fields, order, m, by_cell):
+    """x, y, V, ell and 1/ell of the ``m`` binned particles, in cell order, into ``by_cell``."""
+    for k in prange(m):
+        j = order[k]
+        by_cell[CX, k] = fields[X, j]
+        by_cell[CY, k] = fields[Y, j]
+        by_cell[CVOL, k] = fields[VOL, j]
+        by_cell[CELL, k] = fields[ELL, j]
+        by_cell[CINV, k] = 1.0 / fields[ELL, j]
+
+
+@njit(cache=True, parallel=True)
+def copy_rows_by_cell(fields, order, m, by_cell, rows, targets):
+    """Rows ``rows`` of the ``m`` binned particles, in cell order, into rows ``targets`` of
+    ``by_cell``."""
+    for k in prange(m):
+        j = order[k]
+        for r in range(len(rows)):
+            by_cell[targets[r], k] = fields[rows[r], j]
 
 
 @njit(cache=True)
 def partner_capacity(count, start, n, n_total, source, fresh):
-    """Lay out the partner lists: ``start[i]`` is list i's first slot; returns the slots.
+    """Lay out the one-sided lists: ``start[i]`` is list i's first slot; returns the slots.
 
     Each list gets its last count with some slack; a ghost (columns from ``n`` on, rebuilt
     every step) gets the count of its source particle, unless the counts are ``fresh``
@@ -122,13 +140,13 @@ def partner_capacity(count, start, n, n_total, source, fresh):
 def reverse_partners(n, n_total, start, count, partners, reverse_start, reverse, one_sided):
     """For each real particle, the partners whose support alone covers it.
 
-    Turns the one-sided entries of every list round: particle j's reverse partners are
+    Turns the one-sided lists round: particle j's reverse partners are
     ``reverse[reverse_start[j]:reverse_start[j + 1]]``, in ascending order.
-    ``one_sided[i]`` holds the number of list i's one-sided entries on a real particle
-    (the search counts them) and is overwritten. The lists that have some are read in
-    parallel and their one-sided entries gathered behind the reverse lists' slots; only
-    those entries are then sorted by partner, serially, so the result does not depend on
-    the threads. Returns the ``reverse`` array, a larger new one if it had too few slots.
+    ``one_sided[i]`` holds the number of list i's entries on a real particle (the search
+    counts them) and is overwritten. The lists that have some are read in parallel and
+    those entries gathered behind the reverse lists' slots, then sorted by partner,
+    serially, so the result does not depend on the threads. Returns the ``reverse`` array,
+    a larger new one if it had too few slots.
     """
     total = 0
     for i in range(n_total):  # one_sided[i] becomes where list i's entries go
@@ -145,8 +163,8 @@ def reverse_partners(n, n_total, start, count, partners, reverse_start, reverse,
         if m == end:
             continue
         for k in range(start[i], start[i] + count[i]):
-            j = -1 - partners[k]
-            if 0 <= j < n:
+            j = partners[k]
+            if j < n:
                 reverse[m] = j
                 m += 1
     reverse_start[: n + 1] = 0

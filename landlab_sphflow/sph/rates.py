@@ -7,20 +7,22 @@ terrain slope and g_n = c**2 (g + v^T H(Z) v) the normal stress per unit vertica
 and density, the curvature part being the centripetal V**2/R term of section 2.
 
 All pair terms use the symmetrised kernel W_IJ = (W(r, l_I) + W(r, l_J)) / 2, so the sums
-are gathers over neighbours that conserve momentum pairwise. The depth pass finds the pairs
-(and lists them, see :mod:`.neighbours`); the later passes run over the lists.
+are gathers over neighbours that conserve momentum pairwise. Each pass sums over the
+particle's own support, row by row of cells, in branch-free loops over contiguous runs of
+a cell-ordered copy of the fields (SIMD, see :mod:`.simd`), then over its reverse list:
+the partners whose support alone reaches it (see :mod:`.neighbours`).
 """
 import math
 
 from numba import njit, prange
 
+from ..particles import (
+    CELL, CH, CINV, CVOL, CVX, CVY, CX, CY, DUDX, DUDY, DVDX, DVDY, ELL, H, REMOVED, VOL, VX,
+    VY, X, Y,
+)
 from .kernels import SUPPORT, kernel_gradient_factor, kernel_w_reciprocal
-from ..particles import REMOVED
-from .neighbours import partner_index, search_window
-
-PAIR_FASTMATH = {"arcp", "contract"}
-"""LLVM may use reciprocals and fused multiply-adds in the pair loops (same code on every
-thread, so results stay independent of the thread count)."""
+from .neighbours import search_window
+from .simd import PAIR_ERROR_MODEL, PAIR_FASTMATH
 ARTIFICIAL_VISCOSITY = 0.5
 """Monaghan's alpha for the artificial viscosity (dimensionless)."""
 
@@ -66,11 +68,11 @@ def artificial_viscosity_pair(vr, r2, ell, c_mean, h_mean, v_j, dwx, dwy):
     """Monaghan's artificial viscosity for shocks, written for depth as density.
 
     Acts only on approaching pairs (``vr`` = v_IJ . x_IJ < 0): Pi_IJ = -alpha c_IJ mu_IJ /
-    h_IJ with mu_IJ = l vr / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ.
+    h_IJ with mu_IJ = l min(vr, 0) / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ.
+    Branch-free (zero for receding pairs through the min).
     """
-    if vr >= 0.0:
-        return 0.0, 0.0
-    s = v_j * ARTIFICIAL_VISCOSITY * c_mean * ell * vr / ((r2 + 0.01 * ell * ell) * h_mean)
+    s = v_j * ARTIFICIAL_VISCOSITY * c_mean * ell * min(vr, 0.0) / (
+        (r2 + 0.01 * ell * ell) * h_mean)
     return s * dwx, s * dwy
 
 
@@ -81,10 +83,9 @@ def signal_speed(c_i, c_j, vr, r):
     The speed at which information travels between two particles: both wave speeds plus
     three times their approach speed. Sets the CFL step; a flow moving as a whole at any
     speed keeps the step it has at rest (Lagrangian particles carry no advection limit).
+    Branch-free; coincident particles (r = 0, so vr = 0) add no approach speed.
     """
-    if vr >= 0.0:
-        return c_i + c_j
-    return c_i + c_j - 3.0 * vr / r
+    return c_i + c_j - 3.0 * min(vr, 0.0) / max(r, 1e-300)
 
 
 @njit(cache=True, inline="always")
@@ -101,52 +102,66 @@ def stress_pair(sxx_i, sxy_i, syy_i, sxx_j, sxy_j, syy_j, h_i, h_j, v_j, rho, dw
 
 
 @njit(cache=True, inline="always")
-def symmetric_w(r, ell_i, ell_j, inv_ell_i):
-    """W_IJ = (W(r, l_I) + W(r, l_J)) / 2; one evaluation when the lengths are equal (most
-    pairs: smoothing lengths sit at their floor). ``inv_ell_i`` is 1 / l_I."""
-    if ell_i == ell_j:
-        return kernel_w_reciprocal(r, inv_ell_i)
-    return 0.5 * (kernel_w_reciprocal(r, inv_ell_i) + kernel_w_reciprocal(r, 1.0 / ell_j))
+def symmetric_w(r, inv_ell_i, inv_ell_j):
+    """W_IJ = (W(r, l_I) + W(r, l_J)) / 2 from the reciprocal smoothing lengths (exactly
+    W(r, l_I) when the lengths are equal)."""
+    return 0.5 * (kernel_w_reciprocal(r, inv_ell_i) + kernel_w_reciprocal(r, inv_ell_j))
 
 
 @njit(cache=True, inline="always")
-def pair_kernel(x_i, y_i, x_j, y_j, ell_i, ell_j, inv_ell_i):
-    """Return ``(x_IJ, y_IJ, r, g)`` for a listed pair, grad W_IJ = g (x_IJ, y_IJ) of the
-    symmetrised kernel (g = (1/r) dW_IJ/dr); ``inv_ell_i`` is 1 / l_I."""
-    dx = x_i - x_j
-    dy = y_i - y_j
-    r = math.sqrt(dx * dx + dy * dy)
-    if ell_i == ell_j:
-        return dx, dy, r, kernel_gradient_factor(r, inv_ell_i)
-    return dx, dy, r, 0.5 * (kernel_gradient_factor(r, inv_ell_i)
-                             + kernel_gradient_factor(r, 1.0 / ell_j))
+def symmetric_gradient_factor(r, inv_ell_i, inv_ell_j):
+    """g with grad W_IJ = g x_IJ for the symmetrised kernel (g = (1/r) dW_IJ/dr)."""
+    return 0.5 * (kernel_gradient_factor(r, inv_ell_i) + kernel_gradient_factor(r, inv_ell_j))
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def depth_and_partners(n_total, n_real, x, y, volume, ell, h, status, order, cell_start,
-                       grid, start, count, partners, one_sided):
-    """Depth by SPH summation over the own support, and the partner lists, in one pass.
+@njit(cache=True, inline="always")
+def own_depth_run(x, y, volume, ell, inv_ell, x_i, y_i, inv_ell_i, reach2):
+    """Over one contiguous run of cell-ordered candidates: sum V_J W_IJ of those within
+    the support of I (``reach2`` its radius squared), and how many of them are one-sided
+    (beyond their own support). Branch-free, so it runs in SIMD lanes."""
+    acc = 0.0
+    one_sided = 0
+    for k in range(len(x)):
+        dx = x_i - x[k]
+        dy = y_i - y[k]
+        r2 = dx * dx + dy * dy
+        inside = r2 < reach2
+        w = volume[k] * symmetric_w(math.sqrt(r2), inv_ell_i, inv_ell[k])
+        acc += w if inside else 0.0
+        reach_j = SUPPORT * ell[k]
+        one_sided += 1 if inside & (r2 >= reach_j * reach_j) else 0
+    return acc, one_sided
+
+
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
+def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, grid, start,
+                       count, partners, one_sided):
+    """Depth by SPH summation over the own support, and the one-sided lists, in one pass.
 
     h_I = sum_J V_J W_IJ (the paper's form after eq. 50) over the particles within the
-    support of I (itself included); the partners whose support alone covers I are added by
-    :func:`depth_from_reverse`. Each particle, ghosts included, lists its partners (not
-    itself) in the slots from ``start[i]``, one-sided ones (beyond the partner's support)
-    as ``-1 - j``, and ``count[i]`` is set to their number, ``one_sided[i]`` to the number of
-    its one-sided entries on real particles (the first ``n_real``). Returns the number of
-    lists that did not fit their slots (then only their first slots are written).
+    support of I (itself included), each row of cells of its window one contiguous run of
+    the cell-ordered copy ``by_cell``; the partners whose support alone covers I are added
+    by :func:`depth_from_reverse`. Each particle, ghosts included, lists the partners it
+    reaches that do not reach back (one-sided) in the slots from
+    ``start[i]``; ``count[i]`` is set to their number, ``one_sided[i]`` to the number of
+    them on real particles (the first ``n_real``). Returns the number of lists that did not
+    fit their slots (then only their first slots are written).
     """
-    grid_cols = int(grid[3])
-    overflow = 0
     for i in prange(n_total):
-        if status[i] == REMOVED:
+        if status[i] == REMOVED:  # not binned
             count[i] = 0
             one_sided[i] = 0
-            continue
-        x_i = x[i]
-        y_i = y[i]
-        ell_i = ell[i]
-        inv_ell_i = 1.0 / ell_i
-        reach = SUPPORT * ell_i
+    grid_cols = int(grid[3])
+    overflow = 0
+    cx, cy, cvol, cell, cinv = (by_cell[CX], by_cell[CY], by_cell[CVOL], by_cell[CELL],
+                                by_cell[CINV])
+    for m in prange(cell_start[-1]):
+        i = order[m]
+        x_i = cx[m]
+        y_i = cy[m]
+        inv_ell_i = cinv[m]
+        reach = SUPPORT * cell[m]
+        reach2 = reach * reach
         row_lo, row_hi, col_lo, col_hi = search_window(x_i, y_i, reach, grid)
         first_slot = start[i]
         room = start[i + 1] - first_slot
@@ -154,26 +169,26 @@ def depth_and_partners(n_total, n_real, x, y, volume, ell, h, status, order, cel
         reaching = 0
         acc = 0.0
         for row in range(row_lo, row_hi + 1):
-            first = row * grid_cols  # a row of cells is one run of ``order``
-            for k in range(cell_start[first + col_lo], cell_start[first + col_hi + 1]):
-                j = order[k]
-                dx = x_i - x[j]
-                dy = y_i - y[j]
+            first = row * grid_cols  # a row of cells is one run of the cell order
+            a = cell_start[first + col_lo]
+            b = cell_start[first + col_hi + 1]
+            run, n_one_sided = own_depth_run(cx[a:b], cy[a:b], cvol[a:b], cell[a:b],
+                                             cinv[a:b], x_i, y_i, inv_ell_i, reach2)
+            acc += run
+            if n_one_sided == 0:
+                continue
+            for k in range(a, b):  # rare: a wide particle next to narrow ones
+                dx = x_i - cx[k]
+                dy = y_i - cy[k]
                 r2 = dx * dx + dy * dy
-                if r2 >= reach * reach:
-                    continue
-                ell_j = ell[j]
-                acc += volume[j] * symmetric_w(math.sqrt(r2), ell_i, ell_j, inv_ell_i)
-                if j != i:
+                reach_k = SUPPORT * cell[k]
+                if r2 < reach2 and r2 >= reach_k * reach_k:
+                    j = order[k]
                     if found < room:
-                        reach_j = SUPPORT * ell_j
-                        if r2 < reach_j * reach_j:
-                            partners[first_slot + found] = j
-                        else:
-                            partners[first_slot + found] = -1 - j
-                            if j < n_real:
-                                reaching += 1
+                        partners[first_slot + found] = j
                     found += 1
+                    if j < n_real:
+                        reaching += 1
         h[i] = acc
         count[i] = found
         one_sided[i] = reaching
@@ -182,7 +197,7 @@ def depth_and_partners(n_total, n_real, x, y, volume, ell, h, status, order, cel
     return overflow
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
 def depth_from_reverse(n_real, x, y, volume, ell, h, reverse_start, reverse):
     """Add to h_I the partners whose support alone covers I (see :func:`depth_and_partners`)."""
     for i in prange(n_real):
@@ -192,54 +207,91 @@ def depth_from_reverse(n_real, x, y, volume, ell, h, reverse_start, reverse):
             j = reverse[k]
             dx = x[i] - x[j]
             dy = y[i] - y[j]
-            acc += volume[j] * symmetric_w(math.sqrt(dx * dx + dy * dy), ell[i], ell[j],
-                                           inv_ell_i)
+            acc += volume[j] * symmetric_w(math.sqrt(dx * dx + dy * dy), inv_ell_i,
+                                           1.0 / ell[j])
         h[i] += acc
 
 
 @njit(cache=True, inline="always")
-def velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i, j, inv_ell_i):
+def velocity_gradient_pair(dx, dy, r, inv_ell_i, inv_ell_j, du, dv, volume_j, h_j):
     """Contribution of J to grad v_I: (V_J/h_J)(v_J - v_I) (x) grad W_IJ, as (du/dx, du/dy,
-    dv/dx, dv/dy)."""
-    dx, dy, _, g = pair_kernel(x[i], y[i], x[j], y[j], ell[i], ell[j], inv_ell_i)
-    s = volume[j] / h[j] * g
+    dv/dx, dv/dy); ``du, dv`` = v_J - v_I."""
+    s = volume_j / h_j * symmetric_gradient_factor(r, inv_ell_i, inv_ell_j)
     gx = s * dx
     gy = s * dy
-    du = vx[j] - vx[i]
-    dv = vy[j] - vy[i]
     return du * gx, du * gy, dv * gx, dv * gy
 
 
-@njit(cache=True, parallel=True)
-def velocity_gradient(n_real, x, y, vx, vy, volume, h, ell, status, start, count, partners,
-                      reverse_start, reverse, dudx, dudy, dvdx, dvdy):
-    """SPH velocity gradient, grad v_I = sum_J (V_J/h_J)(v_J - v_I) (x) grad W_IJ (eq. 24)."""
+@njit(cache=True, inline="always")
+def own_velocity_gradient_run(x, y, vx, vy, volume, h, inv_ell, x_i, y_i, vx_i, vy_i,
+                              inv_ell_i, reach2):
+    """grad v_I summed over one run of cell-ordered candidates within the support of I."""
+    a = 0.0
+    b = 0.0
+    e = 0.0
+    f = 0.0
+    for k in range(len(x)):
+        dx = x_i - x[k]
+        dy = y_i - y[k]
+        r2 = dx * dx + dy * dy
+        ga, gb, ge, gf = velocity_gradient_pair(dx, dy, math.sqrt(r2), inv_ell_i, inv_ell[k],
+                                                vx[k] - vx_i, vy[k] - vy_i, volume[k], h[k])
+        inside = r2 < reach2
+        a += ga if inside else 0.0
+        b += gb if inside else 0.0
+        e += ge if inside else 0.0
+        f += gf if inside else 0.0
+    return a, b, e, f
+
+
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
+def velocity_gradient(n_real, fields, by_cell, status, cell_start, grid, reverse_start,
+                      reverse):
+    """SPH velocity gradient, grad v_I = sum_J (V_J/h_J)(v_J - v_I) (x) grad W_IJ (eq. 24):
+    the own support over the cell-ordered copy, then the reverse list."""
+    grid_cols = int(grid[3])
+    cx, cy, cvx, cvy, cvol, ch, cinv = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
+                                        by_cell[CVOL], by_cell[CH], by_cell[CINV])
     for i in prange(n_real):
         if status[i] == REMOVED:
             continue
+        x_i = fields[X, i]
+        y_i = fields[Y, i]
+        vx_i = fields[VX, i]
+        vy_i = fields[VY, i]
+        inv_ell_i = 1.0 / fields[ELL, i]
+        reach = SUPPORT * fields[ELL, i]
+        row_lo, row_hi, col_lo, col_hi = search_window(x_i, y_i, reach, grid)
         a = 0.0
         b = 0.0
         e = 0.0
         f = 0.0
-        inv_ell_i = 1.0 / ell[i]
-        for k in range(start[i], start[i] + count[i]):
-            ga, gb, ge, gf = velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i,
-                                                    partner_index(partners[k]), inv_ell_i)
+        for row in range(row_lo, row_hi + 1):
+            first = row * grid_cols
+            lo = cell_start[first + col_lo]
+            hi = cell_start[first + col_hi + 1]
+            ga, gb, ge, gf = own_velocity_gradient_run(
+                cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cvol[lo:hi], ch[lo:hi],
+                cinv[lo:hi], x_i, y_i, vx_i, vy_i, inv_ell_i, reach * reach)
             a += ga
             b += gb
             e += ge
             f += gf
         for k in range(reverse_start[i], reverse_start[i + 1]):
-            ga, gb, ge, gf = velocity_gradient_pair(x, y, vx, vy, volume, h, ell, i,
-                                                    reverse[k], inv_ell_i)
+            j = reverse[k]
+            dx = x_i - fields[X, j]
+            dy = y_i - fields[Y, j]
+            ga, gb, ge, gf = velocity_gradient_pair(
+                dx, dy, math.sqrt(dx * dx + dy * dy), inv_ell_i, 1.0 / fields[ELL, j],
+                fields[VX, j] - vx_i, fields[VY, j] - vy_i, fields[VOL, j], fields[H, j])
             a += ga
             b += gb
             e += ge
             f += gf
-        dudx[i] = a
-        dudy[i] = b
-        dvdx[i] = e
-        dvdy[i] = f
+        fields[DUDX, i] = a
+        fields[DUDY, i] = b
+        fields[DVDX, i] = e
+        fields[DVDY, i] = f
 
 
 @njit(cache=True, inline="always")

@@ -1,0 +1,78 @@
+"""The SIMD force pass (own support over the cell order, then the reverse lists) against a
+brute-force sum over all pairs written from the formulas (forms after eq. 50)."""
+import math
+
+import numpy as np
+
+from landlab_sphflow.particles import (
+    AX, AY, CS, ELL, H, PF, SIGNAL, VOL, VX, VY, X, Y, ParticleState,
+)
+from landlab_sphflow.sph.evaluation import (
+    FLOW_ROWS, FLOW_ROWS_BY_CELL, find_pairs_and_depth, pair_forces,
+)
+from landlab_sphflow.sph.kernels import SUPPORT
+from landlab_sphflow.sph.neighbours import copy_rows_by_cell
+from landlab_sphflow.sph.rates import ARTIFICIAL_VISCOSITY
+
+SIGMA = 7.0 / (4.0 * math.pi)
+
+
+def gradient_factor(r, ell):
+    """(1/r) dW/dr of the Wendland C2 kernel, zero beyond 2 ell."""
+    q = r / ell
+    return np.where(q < 2.0, -5.0 * SIGMA / ell**4 * (1.0 - 0.5 * q) ** 3, 0.0)
+
+
+def brute_force(f, n):
+    x, y, vx, vy = f[X, :n], f[Y, :n], f[VX, :n], f[VY, :n]
+    ell, c, p, h, vol = f[ELL, :n], f[CS, :n], f[PF, :n], f[H, :n], f[VOL, :n]
+    ax = np.zeros(n)
+    ay = np.zeros(n)
+    signal = np.zeros(n)
+    for i in range(n):
+        dx = x[i] - x
+        dy = y[i] - y
+        r = np.hypot(dx, dy)
+        pair = (r < SUPPORT * np.maximum(ell[i], ell)) & (np.arange(n) != i)
+        g = 0.5 * (gradient_factor(r, ell[i]) + gradient_factor(r, ell))
+        vr = (vx[i] - vx) * dx + (vy[i] - vy) * dy
+        ell_mean = 0.5 * (ell[i] + ell)
+        viscosity = (vol * ARTIFICIAL_VISCOSITY * 0.5 * (c[i] + c) * ell_mean
+                     * np.minimum(vr, 0.0) / ((r * r + 0.01 * ell_mean**2) * 0.5 * (h[i] + h)))
+        s = (-vol * (p[i] + p) + viscosity) * g
+        ax[i] = np.sum((s * dx)[pair])
+        ay[i] = np.sum((s * dy)[pair])
+        speeds = c[i] + c - 3.0 * np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)
+        signal[i] = speeds[pair].max()
+    return ax, ay, signal
+
+
+def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
+    rng = np.random.default_rng(3)
+    n = 500
+    x = rng.uniform(0.0, 40.0, n)
+    y = rng.uniform(0.0, 25.0, n)
+    ell = np.full(n, 1.0)
+    wide = rng.random(n) < 0.15
+    ell[wide] = rng.uniform(1.0, 6.0, wide.sum())  # one-sided pairs: reverse lists used
+    s = ParticleState(x, y, rng.uniform(0.5, 1.5, n), ell)
+    f = s.fields
+    grid, cell_start, s.partners, s.reverse = find_pairs_and_depth(
+        f, s.by_cell, s.status, n, n, s.cell_of, s.order, s.ghost_source, s.pair_count,
+        s.pair_start, s.partners, s.reverse_start, s.reverse)
+    assert s.reverse_start[n] > 0, "no reverse partner: the reverse part went untested"
+    f[VX, :n] = rng.normal(0.0, 3.0, n)  # approaching and receding pairs
+    f[VY, :n] = rng.normal(0.0, 3.0, n)
+    f[CS, :n] = rng.uniform(1.0, 4.0, n)
+    f[PF, :n] = rng.uniform(1.0, 5.0, n)
+    f[H, :n] = rng.uniform(0.5, 2.0, n)
+    copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
+    f[AX, :n] = 0.0
+    f[AY, :n] = 0.0
+    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse,
+                None, 2000.0)
+    ax, ay, signal = brute_force(f, n)
+    scale = np.abs(np.concatenate([ax, ay])).max()
+    np.testing.assert_allclose(f[AX, :n], ax, rtol=1e-10, atol=1e-12 * scale)
+    np.testing.assert_allclose(f[AY, :n], ay, rtol=1e-10, atol=1e-12 * scale)
+    np.testing.assert_allclose(f[SIGNAL, :n], signal, rtol=1e-12)
