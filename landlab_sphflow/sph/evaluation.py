@@ -28,7 +28,7 @@ from .rates import (
     artificial_viscosity_pair, bingham_depth_averaged_stress, depth_and_partners,
     depth_from_reverse, normal_gravity, pore_pressure_limit, pressure_coefficient,
     pressure_pair, signal_speed, slope_gravity, stress_pair, symmetric_gradient_factor,
-    velocity_gradient, wave_speed,
+    velocity_gradient, viscosity_denominator, wave_speed,
 )
 from .simd import PAIR_ERROR_MODEL, PAIR_FASTMATH, maximum
 
@@ -101,14 +101,17 @@ def pair_acceleration(dx, dy, r2, inv_ell_i, inv_ell_j, ell_i, ell_j, dvx, dvy, 
     """Acceleration of I from its pair with J (pressure, viscosity, stress) and their signal
     speed. ``dx, dy, dvx, dvy``: x_IJ and v_IJ; ``p``: p/h**2; ``s_i, s_j``: the stresses
     (sxx, sxy, syy), used only if ``stress`` is not None. Branch-free."""
-    r = math.sqrt(r2)
+    r = max(math.sqrt(r2), 1e-300)  # a coincident pair adds nothing but must not divide by 0
     g = symmetric_gradient_factor(r, inv_ell_i, inv_ell_j)
     vr = dvx * dx + dvy * dy
     dwx = g * dx
     dwy = g * dy
     ax, ay = pressure_pair(p_i, p_j, v_j, dwx, dwy)
-    qx, qy = artificial_viscosity_pair(vr, r2, 0.5 * (ell_i + ell_j), 0.5 * (c_i + c_j),
-                                       0.5 * (h_i + h_j), v_j, dwx, dwy)
+    ell = 0.5 * (ell_i + ell_j)
+    denominator = viscosity_denominator(r2, ell, 0.5 * (h_i + h_j))
+    inv_both = 1.0 / (denominator * r)  # one division for the viscosity and the signal speed
+    qx, qy = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), r * inv_both, v_j, dwx,
+                                       dwy)
     ax += qx
     ay += qy
     if stress is not None:
@@ -116,7 +119,7 @@ def pair_acceleration(dx, dy, r2, inv_ell_i, inv_ell_j, ell_i, ell_j, dvx, dvy, 
                              rho, dwx, dwy)
         ax += sx
         ay += sy
-    return ax, ay, signal_speed(c_i, c_j, vr, r)
+    return ax, ay, signal_speed(c_i, c_j, vr, denominator * inv_both)
 
 
 @njit(cache=True, inline="always")

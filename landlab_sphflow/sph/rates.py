@@ -64,28 +64,34 @@ def pressure_pair(p_i, p_j, v_j, dwx, dwy):
 
 
 @njit(cache=True, inline="always")
-def artificial_viscosity_pair(vr, r2, ell, c_mean, h_mean, v_j, dwx, dwy):
+def viscosity_denominator(r2, ell, h_mean):
+    """(r**2 + 0.01 l**2) h_IJ, the denominator of the artificial viscosity's Pi_IJ."""
+    return (r2 + 0.01 * ell * ell) * h_mean
+
+
+@njit(cache=True, inline="always")
+def artificial_viscosity_pair(vr, ell, c_mean, inv_denominator, v_j, dwx, dwy):
     """Monaghan's artificial viscosity for shocks, written for depth as density.
 
     Acts only on approaching pairs (``vr`` = v_IJ . x_IJ < 0): Pi_IJ = -alpha c_IJ mu_IJ /
     h_IJ with mu_IJ = l min(vr, 0) / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ.
-    Branch-free (zero for receding pairs through the min).
+    ``inv_denominator`` is 1 / :func:`viscosity_denominator`. Branch-free (zero for
+    receding pairs through the min).
     """
-    s = v_j * ARTIFICIAL_VISCOSITY * c_mean * ell * min(vr, 0.0) / (
-        (r2 + 0.01 * ell * ell) * h_mean)
+    s = v_j * ARTIFICIAL_VISCOSITY * c_mean * ell * min(vr, 0.0) * inv_denominator
     return s * dwx, s * dwy
 
 
 @njit(cache=True, inline="always")
-def signal_speed(c_i, c_j, vr, r):
+def signal_speed(c_i, c_j, vr, inv_r):
     """Signal speed of a pair, c_I + c_J - 3 min(v_IJ . x_IJ / r, 0) (Monaghan, 1997).
 
     The speed at which information travels between two particles: both wave speeds plus
     three times their approach speed. Sets the CFL step; a flow moving as a whole at any
     speed keeps the step it has at rest (Lagrangian particles carry no advection limit).
-    Branch-free; coincident particles (r = 0, so vr = 0) add no approach speed.
+    ``inv_r`` is 1/r (finite for coincident particles, whose vr = 0 adds no approach speed).
     """
-    return c_i + c_j - 3.0 * min(vr, 0.0) / max(r, 1e-300)
+    return c_i + c_j - 3.0 * min(vr, 0.0) * inv_r
 
 
 @njit(cache=True, inline="always")
