@@ -27,7 +27,8 @@ from .neighbours import (
 from .rates import (
     artificial_viscosity_pair, bingham_depth_averaged_stress, depth_and_partners,
     depth_from_reverse, normal_gravity, pore_pressure_limit, pressure_coefficient,
-    pressure_pair, signal_speed, slope_gravity, stress_pair, symmetric_gradient_factor,
+    pressure_pair, relist_outgrown, signal_speed, slope_gravity, stress_pair,
+    symmetric_gradient_factor,
     velocity_gradient, viscosity_denominator, wave_speed,
 )
 from .simd import PAIR_ERROR_MODEL, PAIR_FASTMATH, maximum
@@ -226,19 +227,18 @@ def list_partners(fields, by_cell, status, n, n_total, order, cell_start, grid, 
                   start, partners, one_sided):
     """One-sided lists and own-support depths (:func:`depth_and_partners`), with room made.
 
-    A list that outgrew its room makes the pass run again with the counts just found.
+    The lists that outgrew their room are listed again in new room (:func:`relist_outgrown`).
     Returns the ``partners`` array, a new larger one when the lists outgrew it.
     """
-    fresh = False
-    while True:
-        slots = partner_capacity(count, start, n, n_total, source, fresh)
-        if slots > len(partners):
-            partners = np.empty(slots + slots // 4, dtype=np.int32)
-        overflow = depth_and_partners(n_total, n, by_cell, fields[H], status, order,
-                                      cell_start, grid, start, count, partners, one_sided)
-        if overflow == 0:
-            return partners
-        fresh = True  # the counts are now those at these positions: the next pass fits
+    slots = partner_capacity(count, start, n, n_total, source)
+    if slots > len(partners):
+        partners = np.empty(slots + slots // 4, dtype=np.int32)
+    overflow = depth_and_partners(n_total, n, by_cell, fields[H], status, order, cell_start,
+                                  grid, start, count, partners, one_sided)
+    if overflow > 0:
+        partners = relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots,
+                                   start, count, partners)
+    return partners
 
 
 @njit(cache=True)

@@ -31,8 +31,9 @@ MAX_CELLS_PER_PARTICLE = 4
 """Cells are made coarser (doubled) until there are at most this many per binned particle,
 so a thin flow spread over a large box cannot make the cell index outgrow the particles."""
 PARTNER_SLACK = 8
-"""A one-sided list has room for its last count plus 1/PARTNER_SLACK of it (and two): a
-list that outgrows it makes the pass run again with the new counts."""
+PARTNER_SPARE = 2
+"""A one-sided list has room for its last count plus 1/PARTNER_SLACK of it and
+PARTNER_SPARE more; the few that outgrow it are listed again in new room."""
 
 
 @njit(cache=True)
@@ -122,17 +123,16 @@ def copy_rows_by_cell(fields, order, m, by_cell, rows, targets):
 
 
 @njit(cache=True)
-def partner_capacity(count, start, n, n_total, source, fresh):
+def partner_capacity(count, start, n, n_total, source):
     """Lay out the one-sided lists: ``start[i]`` is list i's first slot; returns the slots.
 
     Each list gets its last count with some slack; a ghost (columns from ``n`` on, rebuilt
-    every step) gets the count of its source particle, unless the counts are ``fresh``
-    (just made at the current positions, after a list outgrew its room).
+    every step) gets the count of its source particle.
     """
     start[0] = 0
     for i in range(n_total):
-        c = count[i] if fresh or i < n else count[source[i]]
-        start[i + 1] = start[i] + c + c // PARTNER_SLACK + 2
+        c = count[i] if i < n else count[source[i]]
+        start[i + 1] = start[i] + c + c // PARTNER_SLACK + PARTNER_SPARE
     return start[n_total]
 
 

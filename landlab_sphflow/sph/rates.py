@@ -16,6 +16,8 @@ import math
 
 from numba import njit, prange
 
+import numpy as np
+
 from ..particles import (
     CELL, CH, CINV, CVOL, CVX, CVY, CX, CY, DUDX, DUDY, DVDX, DVDY, ELL, H, REMOVED, VOL, VX,
     VY, X, Y,
@@ -139,6 +141,65 @@ def own_depth_run(x, y, volume, ell, inv_ell, x_i, y_i, inv_ell_i, reach2):
     return acc, one_sided
 
 
+@njit(cache=True, inline="always")
+def list_one_sided_run(x, y, ell, order, a, b, x_i, y_i, reach2, n_real, partners, slot,
+                       end):
+    """List the one-sided partners of I among the cell-ordered candidates ``[a, b)``:
+    within its support (``reach2``), beyond their own. Written from ``slot`` on, none at or
+    past ``end``; returns how many there are and how many of them are real particles."""
+    found = 0
+    real = 0
+    for k in range(a, b):
+        dx = x_i - x[k]
+        dy = y_i - y[k]
+        r2 = dx * dx + dy * dy
+        reach_k = SUPPORT * ell[k]
+        if r2 < reach2 and r2 >= reach_k * reach_k:
+            j = order[k]
+            if slot + found < end:
+                partners[slot + found] = j
+            found += 1
+            if j < n_real:
+                real += 1
+    return found, real
+
+
+@njit(cache=True)
+def relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots, start, count,
+                    partners):
+    """Give the one-sided lists that outgrew their room (count above it) new room after the
+    ``slots`` laid out, and list them again (a few particles, the same entries in the same
+    order as a whole new pass would give). ``start[i]`` then points there; the room of a
+    list is not used again before the next layout. Returns the ``partners`` array, a larger
+    new one if the new room did not fit in it."""
+    needed = slots
+    for i in range(n_total):
+        if count[i] > start[i + 1] - start[i]:
+            needed += count[i]
+    if needed > len(partners):
+        grown = np.empty(needed + needed // 4, dtype=np.int32)
+        grown[:slots] = partners[:slots]
+        partners = grown
+    cx, cy, cell = by_cell[CX], by_cell[CY], by_cell[CELL]
+    tail = slots
+    for i in range(n_total):  # ascending: start[i + 1] is still the layout's
+        if count[i] <= start[i + 1] - start[i]:
+            continue
+        start[i] = tail
+        reach = SUPPORT * fields[ELL, i]
+        row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i], reach, grid)
+        found = 0
+        for row in range(row_lo, row_hi + 1):
+            first = row * int(grid[3])
+            listed, _ = list_one_sided_run(
+                cx, cy, cell, order, cell_start[first + col_lo], cell_start[first + col_hi + 1],
+                fields[X, i], fields[Y, i], reach * reach, 0, partners, tail + found,
+                tail + count[i])
+            found += listed
+        tail += count[i]
+    return partners
+
+
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
 def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, grid, start,
                        count, partners, one_sided):
@@ -151,7 +212,7 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     reaches that do not reach back (one-sided) in the slots from
     ``start[i]``; ``count[i]`` is set to their number, ``one_sided[i]`` to the number of
     them on real particles (the first ``n_real``). Returns the number of lists that did not
-    fit their slots (then only their first slots are written).
+    fit their slots (then only their first slots are written: see :func:`relist_outgrown`).
     """
     for i in prange(n_total):
         if status[i] == REMOVED:  # not binned
@@ -181,20 +242,12 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             run, n_one_sided = own_depth_run(cx[a:b], cy[a:b], cvol[a:b], cell[a:b],
                                              cinv[a:b], x_i, y_i, inv_ell_i, reach2)
             acc += run
-            if n_one_sided == 0:
-                continue
-            for k in range(a, b):  # rare: a wide particle next to narrow ones
-                dx = x_i - cx[k]
-                dy = y_i - cy[k]
-                r2 = dx * dx + dy * dy
-                reach_k = SUPPORT * cell[k]
-                if r2 < reach2 and r2 >= reach_k * reach_k:
-                    j = order[k]
-                    if found < room:
-                        partners[first_slot + found] = j
-                    found += 1
-                    if j < n_real:
-                        reaching += 1
+            if n_one_sided > 0:  # rare: a wide particle next to narrow ones
+                listed, real = list_one_sided_run(cx, cy, cell, order, a, b, x_i, y_i,
+                                                  reach2, n_real, partners, first_slot + found,
+                                                  first_slot + room)
+                found += listed
+                reaching += real
         h[i] = acc
         count[i] = found
         one_sided[i] = reaching
