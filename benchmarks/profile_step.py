@@ -25,13 +25,21 @@ from landlab_sphflow.sph import integrator as eng
 from landlab_sphflow.sph.boundaries import apply_boundaries, make_ghosts
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import (
-    copy_positions_by_cell, copy_rows_by_cell, reverse_partners, search_window,
+    bin_particles, copy_rows_by_cell, partner_capacity, reverse_partners, search_window,
 )
-from landlab_sphflow.sph.rates import depth_from_reverse
+from landlab_sphflow.sph.rates import depth_and_partners, depth_from_reverse, relist_outgrown
 
 from throughput import case
 
 REPEATS = 20
+
+
+def bin_by_smallest_support(sim, n_total):
+    """The engine's cells (one support of the smallest smoothing length), its first stage."""
+    s = sim.state
+    live = s.status[:s.n] != REMOVED
+    size = SUPPORT * s.fields[ELL, :s.n][live].min()
+    return bin_particles(s.fields[X], s.fields[Y], s.status, n_total, size, s.cell_of, s.order)
 
 
 def stages(sim):
@@ -57,18 +65,23 @@ def stages(sim):
                                             reach, s.ghost_source, s.ghost_mirror)
 
     def bins():
-        shared["cells"] = ev.bin_by_smallest_support(f, st, n, shared["n_total"], s.cell_of,
-                                                     s.order)
+        shared["cells"] = bin_by_smallest_support(sim, shared["n_total"])
 
     def copy_positions():
-        copy_positions_by_cell(f, s.order, shared["cells"][1][-1], s.by_cell)
+        copy_rows_by_cell(f, s.order, shared["cells"][1][-1], s.by_cell, ev.POSITION_ROWS,
+                          ev.POSITION_ROWS_BY_CELL)
 
     def own_search():
         grid, cell_start = shared["cells"]
-        s.partners = ev.list_partners(f, s.by_cell, st, n, shared["n_total"], s.order,
-                                      cell_start, grid, s.ghost_source, s.pair_count,
-                                      s.pair_start, s.partners, s.cell_of)
-        shared["one_sided"] = s.cell_of[:shared["n_total"]].copy()
+        n_total = shared["n_total"]
+        slots = partner_capacity(s.pair_count, s.pair_start, n, n_total, s.ghost_source)
+        if slots > len(s.partners):
+            s.partners = np.empty(slots + slots // 4, dtype=np.int32)
+        if depth_and_partners(n_total, n, s.by_cell, f[H], st, s.order, cell_start, grid,
+                              s.pair_start, s.pair_count, s.partners, s.cell_of):
+            s.partners = relist_outgrown(n_total, f, s.by_cell, s.order, cell_start, grid,
+                                         slots, s.pair_start, s.pair_count, s.partners)
+        shared["one_sided"] = s.cell_of[:n_total].copy()
 
     def reverse():
         s.cell_of[:shared["n_total"]] = shared["one_sided"]  # the counts the search left
@@ -139,7 +152,7 @@ def pair_counts(sim):
     n = s.n
     live = int(np.count_nonzero(s.status[:n] != REMOVED))
     f = s.fields
-    grid, cell_start = ev.bin_by_smallest_support(f, s.status, n, n, s.cell_of, s.order)
+    grid, cell_start = bin_by_smallest_support(sim, n)
     tested, own = candidates_visited(f[X], f[Y], f[ELL], s.status, n, grid, cell_start,
                                      s.order)
     reverse = s.reverse_start[n] / live

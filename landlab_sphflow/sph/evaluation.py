@@ -21,7 +21,7 @@ from ..terrain import sample_terrain
 from .boundaries import MIRROR_X, MIRROR_Y, make_ghosts
 from .kernels import SUPPORT
 from .neighbours import (
-    bin_particles, copy_positions_by_cell, copy_rows_by_cell, partner_capacity,
+    bin_particles, copy_rows_by_cell, partner_capacity,
     reverse_partners, search_window,
 )
 from .rates import (
@@ -38,6 +38,8 @@ G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED = range(6)
 # smoothing-length law ell = ell0 * (V / (area h))**alpha, clipped to [min, max]
 ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX = range(5)
 # fields the pair loops read from the cell-ordered copy, and their rows there
+POSITION_ROWS = np.array([X, Y, VOL, ELL])
+POSITION_ROWS_BY_CELL = np.array([CX, CY, CVOL, CELL])
 FLOW_ROWS = np.array([VX, VY, CS, PF, H])
 FLOW_ROWS_BY_CELL = np.array([CVX, CVY, CCS, CPF, CH])
 STRESS_ROWS = np.array([SXX, SXY, SYY])
@@ -204,41 +206,10 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
                                                     fields[SYY, j]), stress, rho)
             ax += px
             ay += py
-            signal = maximum(signal, pair_signal)
+            signal = max(signal, pair_signal)  # scalar: few reverse partners
         fields[AX, i] += ax
         fields[AY, i] += ay
         fields[SIGNAL, i] = signal
-
-
-@njit(cache=True)
-def bin_by_smallest_support(fields, status, n, n_total, cell_of, order):
-    """Bin the particles (ghosts included) into cells one support of the smallest real
-    smoothing length wide; returns ``(grid, cell_start)`` (see :func:`bin_particles`)."""
-    ell_min = np.inf
-    for i in range(n):
-        if status[i] != REMOVED:
-            ell_min = min(ell_min, fields[ELL, i])
-    return bin_particles(fields[X], fields[Y], status, n_total, SUPPORT * ell_min, cell_of,
-                         order)
-
-
-@njit(cache=True)
-def list_partners(fields, by_cell, status, n, n_total, order, cell_start, grid, source, count,
-                  start, partners, one_sided):
-    """One-sided lists and own-support depths (:func:`depth_and_partners`), with room made.
-
-    The lists that outgrew their room are listed again in new room (:func:`relist_outgrown`).
-    Returns the ``partners`` array, a new larger one when the lists outgrew it.
-    """
-    slots = partner_capacity(count, start, n, n_total, source)
-    if slots > len(partners):
-        partners = np.empty(slots + slots // 4, dtype=np.int32)
-    overflow = depth_and_partners(n_total, n, by_cell, fields[H], status, order, cell_start,
-                                  grid, start, count, partners, one_sided)
-    if overflow > 0:
-        partners = relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots,
-                                   start, count, partners)
-    return partners
 
 
 @njit(cache=True)
@@ -247,15 +218,30 @@ def find_pairs_and_depth(fields, by_cell, status, n, n_total, cell_of, order, so
     """Bin the particles, copy their positions in cell order, list every particle's
     one-sided partners and sum the depths.
 
-    Returns ``(grid, cell_start, partners, reverse)``: the cells, and the list arrays (new
-    larger ones when the lists outgrew them; rare). The binning's cell index, at most four
-    cells a particle, is the only array a step allocates every time.
+    Cells are one support of the smallest real smoothing length wide; the one-sided lists
+    that outgrow the room laid out for them are listed again in new room
+    (:func:`~landlab_sphflow.sph.rates.relist_outgrown`). Returns ``(grid, cell_start,
+    partners, reverse)``: the cells, and the list arrays (new larger ones when the lists
+    outgrew them; rare). The binning's cell index, at most four cells a particle, is the
+    only array a step allocates every time.
     """
-    grid, cell_start = bin_by_smallest_support(fields, status, n, n_total, cell_of, order)
-    copy_positions_by_cell(fields, order, cell_start[-1], by_cell)
+    ell_min = np.inf
+    for i in range(n):
+        if status[i] != REMOVED:
+            ell_min = min(ell_min, fields[ELL, i])
+    grid, cell_start = bin_particles(fields[X], fields[Y], status, n_total, SUPPORT * ell_min,
+                                     cell_of, order)
+    copy_rows_by_cell(fields, order, cell_start[-1], by_cell, POSITION_ROWS,
+                      POSITION_ROWS_BY_CELL)
+    slots = partner_capacity(count, start, n, n_total, source)
+    if slots > len(partners):
+        partners = np.empty(slots + slots // 4, dtype=np.int32)
     # cell_of, free once the particles are binned, takes each list's one-sided count
-    partners = list_partners(fields, by_cell, status, n, n_total, order, cell_start, grid,
-                             source, count, start, partners, cell_of)
+    overflow = depth_and_partners(n_total, n, by_cell, fields[H], status, order, cell_start,
+                                  grid, start, count, partners, cell_of)
+    if overflow > 0:
+        partners = relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots,
+                                   start, count, partners)
     reverse = reverse_partners(n, n_total, start, count, partners, reverse_start, reverse,
                                cell_of)
     depth_from_reverse(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],

@@ -5,7 +5,7 @@ live particles only, so the cost follows the flow and not the raster. ``order`` 
 particle indices cell by cell, row by row of cells; the particles of cell ``c`` are
 ``order[cell_start[c]:cell_start[c + 1]]``, and a run of cells along a row is one run of
 ``order``. The fields the pair loops read are copied in that order every step
-(:func:`copy_positions_by_cell`, :func:`copy_rows_by_cell`): each row of cells of a
+(:func:`copy_rows_by_cell`): each row of cells of a
 search window is then one contiguous run of memory, which the loops walk branch-free in
 SIMD lanes (every candidate evaluated, those outside the support masked). The engine's
 cells are one support of the smallest smoothing length wide.
@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles import CELL, CINV, CVOL, CX, CY, ELL, REMOVED, VOL, X, Y
+from ..particles import CELL, CINV, REMOVED, X, Y
 
 MAX_CELLS_PER_PARTICLE = 4
 """Cells are made coarser (doubled) until there are at most this many per binned particle,
@@ -101,25 +101,16 @@ def search_window(x, y, radius, grid):
 
 
 @njit(cache=True, parallel=True)
-def copy_positions_by_cell(fields, order, m, by_cell):
-    """x, y, V, ell and 1/ell of the ``m`` binned particles, in cell order, into ``by_cell``."""
-    for k in prange(m):
-        j = order[k]
-        by_cell[CX, k] = fields[X, j]
-        by_cell[CY, k] = fields[Y, j]
-        by_cell[CVOL, k] = fields[VOL, j]
-        by_cell[CELL, k] = fields[ELL, j]
-        by_cell[CINV, k] = 1.0 / fields[ELL, j]
-
-
-@njit(cache=True, parallel=True)
 def copy_rows_by_cell(fields, order, m, by_cell, rows, targets):
     """Rows ``rows`` of the ``m`` binned particles, in cell order, into rows ``targets`` of
-    ``by_cell``."""
+    ``by_cell``; with the smoothing length (target ``CELL``) also its reciprocal (``CINV``)."""
     for k in prange(m):
         j = order[k]
         for r in range(len(rows)):
-            by_cell[targets[r], k] = fields[rows[r], j]
+            value = fields[rows[r], j]
+            by_cell[targets[r], k] = value
+            if targets[r] == CELL:
+                by_cell[CINV, k] = 1.0 / value
 
 
 @njit(cache=True)
@@ -183,14 +174,15 @@ def reverse_partners(n, n_total, start, count, partners, reverse_start, reverse,
     return reverse
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def sort_by_cell(fields, status, n, cell_size, cell_of, order, count):
     """Reorder the real particles' columns by cell, so that neighbours sit together in memory.
 
     Particles that left the domain go last; their partner counts move with them.
     ``cell_of``, ``order`` and the columns ``[n, 2n)`` of row ``X`` (ghost space, rebuilt
     every step) are scratch: one row of it, so the ghost columns of the other rows are not
-    touched (their memory stays unused unless ghosts need it).
+    touched (their memory stays unused unless ghosts need it). Serial: it runs every
+    ``SORT_INTERVAL`` steps and compiles faster without a parallel loop.
     """
     grid, cell_start = bin_particles(fields[X], fields[Y], status, n, cell_size, cell_of,
                                      order)
@@ -204,9 +196,9 @@ def sort_by_cell(fields, status, n, cell_size, cell_of, order, count):
     scratch = fields[X, n:2 * n]
     for r in range(fields.shape[0]):
         row = fields[r]
-        for k in prange(n):
+        for k in range(n):
             scratch[k] = row[permutation[k]]
-        for k in prange(n):
+        for k in range(n):
             row[k] = scratch[k]
     for k in range(n):
         status[n + k] = status[permutation[k]]

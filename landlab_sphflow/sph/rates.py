@@ -178,7 +178,8 @@ def relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots, st
             needed += count[i]
     if needed > len(partners):
         grown = np.empty(needed + needed // 4, dtype=np.int32)
-        grown[:slots] = partners[:slots]
+        for k in range(slots):  # a loop: a slice copy compiles numba's shape-error messages
+            grown[k] = partners[k]
         partners = grown
     cx, cy, cell = by_cell[CX], by_cell[CY], by_cell[CELL]
     tail = slots
