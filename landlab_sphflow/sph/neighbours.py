@@ -188,7 +188,8 @@ def sort_by_cell(fields, status, n, cell_size, cell_of, order, count):
                                      order)
     permutation = cell_of[:n]
     m = cell_start[-1]
-    permutation[:m] = order[:m]
+    for k in range(m):  # a loop: a slice copy compiles numba's shape-error messages
+        permutation[k] = order[k]
     for i in range(n):
         if status[i] == REMOVED:
             permutation[m] = i
