@@ -133,6 +133,8 @@ def make_ghosts(fields, status, n, kind, wall_distance, geometry, reach, source,
         count = source[i]
         source[i] = slot
         slot += count
+    if slot == n:  # no particle near a wall: no second parallel region
+        return 0
     for i in prange(n):
         if status[i] == REMOVED:
             continue

@@ -44,7 +44,9 @@ SORT_INTERVAL = 20
 def smoothing_length(fields, i, law):
     """ell_I = ell0 (V_I / (A0 h_I))**alpha, clipped: follows the local particle spacing."""
     ratio = fields[VOL, i] / (law[AREA] * fields[H, i])
-    return min(max(law[ELL0] * ratio ** law[ALPHA], law[ELL_MIN]), law[ELL_MAX])
+    if law[ALPHA] != 1.0:  # the default exponent needs no power function
+        ratio = ratio ** law[ALPHA]
+    return min(max(law[ELL0] * ratio, law[ELL_MIN]), law[ELL_MAX])
 
 
 @njit(cache=True, inline="always")

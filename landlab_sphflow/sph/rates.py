@@ -215,7 +215,7 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     them on real particles (the first ``n_real``). Returns the number of lists that did not
     fit their slots (then only their first slots are written: see :func:`relist_outgrown`).
     """
-    for i in prange(n_total):
+    for i in range(n_total):  # serial: a parallel region costs more than this loop
         if status[i] == REMOVED:  # not binned
             count[i] = 0
             one_sided[i] = 0
