@@ -151,10 +151,10 @@ def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fiel
             dx, dy, r2, inv_ell_i, inv_ell[k], ell_i, ell[k], vx_i - vx[k], vy_i - vy[k],
             c_i, c[k], p_i, p[k], h_i, h[k], vol[k], s_i, (sxx[k], sxy[k], syy[k]), stress,
             rho)
-        inside = r2 < reach2
-        ax += px if inside else 0.0
-        ay += py if inside else 0.0
-        signal = maximum(signal, pair_signal if inside else 0.0)
+        inside = 1.0 if r2 < reach2 else 0.0  # a factor: a select would need nsz to vectorise
+        ax += inside * px
+        ay += inside * py
+        signal = maximum(signal, inside * pair_signal)
     return ax, ay, signal
 
 

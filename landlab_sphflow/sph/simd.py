@@ -13,11 +13,17 @@ from llvmlite import ir
 from numba import types
 from numba.core.extending import intrinsic
 
-PAIR_FASTMATH = {"reassoc", "arcp", "contract", "nsz", "nnan"}
-"""LLVM may reorder sums, use reciprocals and fused multiply-adds in the pair loops, and
-assume no NaN there (without ``nnan`` the masked sums stay scalar; the inputs are finite:
-a non-finite position ends the run before the rates, see ``apply_boundaries``). The same
-code runs on every thread, so results stay independent of the thread count."""
+PAIR_FASTMATH = {"reassoc", "arcp", "nsz", "nnan"}
+"""LLVM may reorder sums and use reciprocals in the pair loops, and assume no NaN and no
+signed zeros there (without ``nnan`` and ``nsz`` the masked sums of the force loop stay
+scalar; the inputs are finite: a non-finite position ends the run before the rates, see
+``apply_boundaries``). The same code runs on every thread, so results are independent of
+the thread count. No fused multiply-adds (``contract``, ~10-15 % faster): with ``reassoc``
+numba's freshly compiled force loop and the one it caches formed them differently, so a
+process that compiled and one that loaded the cache differed in the last bits (a dask
+ensemble's workers from its serial run, ``tests/test_hazard_runner.py`` on a cold cache).
+Without them the frictional runs checked agree bit for bit; a Bingham run still differs
+in the last bits (~1e-14 m of peak depth) between the two (not solved)."""
 PAIR_ERROR_MODEL = "numpy"
 """Float divisions in the pair loops carry no zero check (none divides by zero: the
 denominators are bounded away from it), which would keep them scalar."""
