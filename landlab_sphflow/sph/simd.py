@@ -22,8 +22,11 @@ the thread count. No fused multiply-adds (``contract``, ~10-15 % faster): with `
 numba's freshly compiled force loop and the one it caches formed them differently, so a
 process that compiled and one that loaded the cache differed in the last bits (a dask
 ensemble's workers from its serial run, ``tests/test_hazard_runner.py`` on a cold cache).
-Without them the frictional runs checked agree bit for bit; a Bingham run still differs
-in the last bits (~1e-14 m of peak depth) between the two (not solved)."""
+Without them the dry frictional cases checked (the ensemble test's plane, a channel) agree
+bit for bit; a Bingham run (~1e-14 m of peak depth) and a saturated run in a walled box
+(~1e-8 m after 30 s) still differ between the two. Traced to ``pair_forces`` alone (its
+cache file loaded into a compiling process gives the cached result); the cause is not
+found (not solved). Runs that load the cache agree with each other exactly."""
 PAIR_ERROR_MODEL = "numpy"
 """Float divisions in the pair loops carry no zero check (none divides by zero: the
 denominators are bounded away from it), which would keep them scalar."""
