@@ -13,6 +13,7 @@ from landlab_sphflow.sph.evaluation import (
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import copy_rows_by_cell
 from landlab_sphflow.sph.rates import ARTIFICIAL_VISCOSITY
+from landlab_sphflow.sph.simd import SIGNAL_TICK
 
 SIGMA = 7.0 / (4.0 * math.pi)
 
@@ -75,4 +76,6 @@ def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
     scale = np.abs(np.concatenate([ax, ay])).max()
     np.testing.assert_allclose(f[AX, :n], ax, rtol=1e-10, atol=1e-12 * scale)
     np.testing.assert_allclose(f[AY, :n], ay, rtol=1e-10, atol=1e-12 * scale)
-    np.testing.assert_allclose(f[SIGNAL, :n], signal, rtol=1e-12)
+    # the largest signal speed is kept rounded up to a whole tick (an integer maximum)
+    assert np.all(f[SIGNAL, :n] >= signal * (1.0 - 1e-12)), "signal speed below the exact one"
+    assert np.all(f[SIGNAL, :n] <= signal * (1.0 + 1e-12) + SIGNAL_TICK), "more than a tick up"

@@ -31,7 +31,7 @@ from .rates import (
     symmetric_gradient_factor,
     velocity_gradient, viscosity_denominator, wave_speed,
 )
-from .simd import PAIR_ERROR_MODEL, PAIR_FASTMATH, maximum
+from .simd import PAIR_ERROR_MODEL, PAIR_FASTMATH, SIGNAL_TICK, signal_ticks
 
 # physics: array of scalars passed to the engine
 G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED = range(6)
@@ -128,8 +128,9 @@ def pair_acceleration(dx, dy, r2, inv_ell_i, inv_ell_j, ell_i, ell_j, dvx, dvy, 
 @njit(cache=True, inline="always")
 def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fields, i,
                    reach2, stress, rho):
-    """Pair accelerations of particle i and its largest signal speed over one run of
-    cell-ordered candidates within its support (branch-free, so in SIMD lanes)."""
+    """Pair accelerations of particle i and its largest signal speed (in ticks, see
+    :func:`~landlab_sphflow.sph.simd.signal_ticks`) over one run of cell-ordered candidates
+    within its support (branch-free, so in SIMD lanes)."""
     x_i = fields[X, i]
     y_i = fields[Y, i]
     vx_i = fields[VX, i]
@@ -142,7 +143,7 @@ def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fiel
     s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
     ax = 0.0
     ay = 0.0
-    signal = 0.0
+    signal = 0
     for k in range(len(x)):
         dx = x_i - x[k]
         dy = y_i - y[k]
@@ -154,7 +155,8 @@ def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fiel
         inside = 1.0 if r2 < reach2 else 0.0  # a factor: a select would need nsz to vectorise
         ax += inside * px
         ay += inside * py
-        signal = maximum(signal, inside * pair_signal)
+        ticks = signal_ticks(inside * pair_signal)
+        signal = ticks if ticks > signal else signal
     return ax, ay, signal
 
 
@@ -165,7 +167,8 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
 
     Partners: the own support, row by row of cells over the cell-ordered copy, then the
     reverse list (see :mod:`~landlab_sphflow.sph.neighbours`). Also records each
-    particle's largest pair signal speed (row ``SIGNAL``) for the CFL step.
+    particle's largest pair signal speed (row ``SIGNAL``, rounded up to a whole
+    ``SIGNAL_TICK``) for the CFL step.
     """
     grid_cols = int(grid[3])
     cx, cy, cvx, cvy, cell, cinv = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
@@ -177,7 +180,7 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             continue
         ax = 0.0
         ay = 0.0
-        signal = 0.0
+        signal = 0
         reach = SUPPORT * fields[ELL, i]
         row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i], reach,
                                                        grid)
@@ -191,7 +194,7 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
                 reach * reach, stress, rho)
             ax += px
             ay += py
-            signal = maximum(signal, run_signal)
+            signal = max(signal, run_signal)
         inv_ell_i = 1.0 / fields[ELL, i]
         s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
         for k in range(reverse_start[i], reverse_start[i + 1]):
@@ -206,10 +209,10 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
                                                     fields[SYY, j]), stress, rho)
             ax += px
             ay += py
-            signal = max(signal, pair_signal)  # scalar: few reverse partners
+            signal = max(signal, signal_ticks(pair_signal))
         fields[AX, i] += ax
         fields[AY, i] += ay
-        fields[SIGNAL, i] = signal
+        fields[SIGNAL, i] = signal * SIGNAL_TICK
 
 
 @njit(cache=True)
