@@ -27,7 +27,7 @@ from .neighbours import (
 from .rates import (
     artificial_viscosity_pair, bingham_depth_averaged_stress, depth_and_partners,
     depth_from_reverse, normal_gravity, pore_pressure_limit, pressure_coefficient,
-    pressure_pair, relist_outgrown, signal_speed, slope_gravity, stress_pair,
+    pressure_pair, relist_outgrown, separation, signal_speed, slope_gravity, stress_pair,
     symmetric_gradient_factor,
     velocity_gradient, viscosity_denominator, wave_speed,
 )
@@ -145,9 +145,7 @@ def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fiel
     ay = 0.0
     signal = 0
     for k in range(len(x)):
-        dx = x_i - x[k]
-        dy = y_i - y[k]
-        r2 = dx * dx + dy * dy
+        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         px, py, pair_signal = pair_acceleration(
             dx, dy, r2, inv_ell_i, inv_ell[k], ell_i, ell[k], vx_i - vx[k], vy_i - vy[k],
             c_i, c[k], p_i, p[k], h_i, h[k], vol[k], s_i, (sxx[k], sxy[k], syy[k]), stress,
@@ -199,10 +197,9 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
         s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
+            dx, dy, r2 = separation(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j])
             px, py, pair_signal = pair_acceleration(
-                fields[X, i] - fields[X, j], fields[Y, i] - fields[Y, j],
-                (fields[X, i] - fields[X, j]) ** 2 + (fields[Y, i] - fields[Y, j]) ** 2,
-                inv_ell_i, 1.0 / fields[ELL, j], fields[ELL, i], fields[ELL, j],
+                dx, dy, r2, inv_ell_i, 1.0 / fields[ELL, j], fields[ELL, i], fields[ELL, j],
                 fields[VX, i] - fields[VX, j], fields[VY, i] - fields[VY, j],
                 fields[CS, i], fields[CS, j], fields[PF, i], fields[PF, j], fields[H, i],
                 fields[H, j], fields[VOL, j], s_i, (fields[SXX, j], fields[SXY, j],

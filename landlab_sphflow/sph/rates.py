@@ -110,6 +110,14 @@ def stress_pair(sxx_i, sxy_i, syy_i, sxx_j, sxy_j, syy_j, h_i, h_j, v_j, rho, dw
 
 
 @njit(cache=True, inline="always")
+def separation(x_i, y_i, x_j, y_j):
+    """``(x_IJ, y_IJ, r**2)``: the separation of I from J and its squared length."""
+    dx = x_i - x_j
+    dy = y_i - y_j
+    return dx, dy, dx * dx + dy * dy
+
+
+@njit(cache=True, inline="always")
 def symmetric_w(r, inv_ell_i, inv_ell_j):
     """W_IJ = (W(r, l_I) + W(r, l_J)) / 2 from the reciprocal smoothing lengths (exactly
     W(r, l_I) when the lengths are equal)."""
@@ -130,9 +138,7 @@ def own_depth_run(x, y, volume, ell, inv_ell, x_i, y_i, inv_ell_i, reach2):
     acc = 0.0
     one_sided = 0
     for k in range(len(x)):
-        dx = x_i - x[k]
-        dy = y_i - y[k]
-        r2 = dx * dx + dy * dy
+        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         inside = r2 < reach2
         w = volume[k] * symmetric_w(math.sqrt(r2), inv_ell_i, inv_ell[k])
         acc += w if inside else 0.0
@@ -150,9 +156,7 @@ def list_one_sided_run(x, y, ell, order, a, b, x_i, y_i, reach2, n_real, partner
     found = 0
     real = 0
     for k in range(a, b):
-        dx = x_i - x[k]
-        dy = y_i - y[k]
-        r2 = dx * dx + dy * dy
+        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         reach_k = SUPPORT * ell[k]
         if r2 < reach2 and r2 >= reach_k * reach_k:
             j = order[k]
@@ -265,10 +269,8 @@ def depth_from_reverse(n_real, x, y, volume, ell, h, reverse_start, reverse):
         inv_ell_i = 1.0 / ell[i]
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
-            acc += volume[j] * symmetric_w(math.sqrt(dx * dx + dy * dy), inv_ell_i,
-                                           1.0 / ell[j])
+            _, _, r2 = separation(x[i], y[i], x[j], y[j])
+            acc += volume[j] * symmetric_w(math.sqrt(r2), inv_ell_i, 1.0 / ell[j])
         h[i] += acc
 
 
@@ -291,9 +293,7 @@ def own_velocity_gradient_run(x, y, vx, vy, volume, h, inv_ell, x_i, y_i, vx_i, 
     e = 0.0
     f = 0.0
     for k in range(len(x)):
-        dx = x_i - x[k]
-        dy = y_i - y[k]
-        r2 = dx * dx + dy * dy
+        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         ga, gb, ge, gf = velocity_gradient_pair(dx, dy, math.sqrt(r2), inv_ell_i, inv_ell[k],
                                                 vx[k] - vx_i, vy[k] - vy_i, volume[k], h[k])
         inside = r2 < reach2
@@ -339,10 +339,9 @@ def velocity_gradient(n_real, fields, by_cell, status, cell_start, grid, reverse
             f += gf
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
-            dx = x_i - fields[X, j]
-            dy = y_i - fields[Y, j]
+            dx, dy, r2 = separation(x_i, y_i, fields[X, j], fields[Y, j])
             ga, gb, ge, gf = velocity_gradient_pair(
-                dx, dy, math.sqrt(dx * dx + dy * dy), inv_ell_i, 1.0 / fields[ELL, j],
+                dx, dy, math.sqrt(r2), inv_ell_i, 1.0 / fields[ELL, j],
                 fields[VX, j] - vx_i, fields[VY, j] - vy_i, fields[VOL, j], fields[H, j])
             a += ga
             b += gb
