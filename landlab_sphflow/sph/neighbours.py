@@ -33,7 +33,9 @@ so a thin flow spread over a large box cannot make the cell index outgrow the pa
 PARTNER_SLACK = 8
 PARTNER_SPARE = 2
 """A one-sided list has room for its last count plus 1/PARTNER_SLACK of it and
-PARTNER_SPARE more; the few that outgrow it are listed again in new room."""
+PARTNER_SPARE more, then a scratch slot (the branch-free listing writes every candidate
+to the next free slot); the few lists that outgrow their room are listed again in new
+room."""
 
 
 @njit(cache=True)
@@ -117,13 +119,13 @@ def copy_rows_by_cell(fields, order, m, by_cell, rows, targets):
 def partner_capacity(count, start, n, n_total, source):
     """Lay out the one-sided lists: ``start[i]`` is list i's first slot; returns the slots.
 
-    Each list gets its last count with some slack; a ghost (columns from ``n`` on, rebuilt
-    every step) gets the count of its source particle.
+    Each list gets its last count with some slack, and a scratch slot after it; a ghost
+    (columns from ``n`` on, rebuilt every step) gets the count of its source particle.
     """
     start[0] = 0
     for i in range(n_total):
         c = count[i] if i < n else count[source[i]]
-        start[i + 1] = start[i] + c + c // PARTNER_SLACK + PARTNER_SPARE
+        start[i + 1] = start[i] + c + c // PARTNER_SLACK + PARTNER_SPARE + 1
     return start[n_total]
 
 

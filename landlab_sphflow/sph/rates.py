@@ -131,10 +131,21 @@ def symmetric_gradient_factor(r, inv_ell_i, inv_ell_j):
 
 
 @njit(cache=True, inline="always")
-def own_depth_run(x, y, volume, ell, inv_ell, x_i, y_i, inv_ell_i, reach2):
+def own_depth_run(x, y, volume, inv_ell, x_i, y_i, inv_ell_i, reach2):
     """Over one contiguous run of cell-ordered candidates: sum V_J W_IJ of those within
-    the support of I (``reach2`` its radius squared), and how many of them are one-sided
-    (beyond their own support). Branch-free, so it runs in SIMD lanes."""
+    the support of I (``reach2`` its radius squared). Branch-free, so it runs in SIMD lanes."""
+    acc = 0.0
+    for k in range(len(x)):
+        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
+        w = volume[k] * symmetric_w(math.sqrt(r2), inv_ell_i, inv_ell[k])
+        acc += w if r2 < reach2 else 0.0
+    return acc
+
+
+@njit(cache=True, inline="always")
+def own_depth_and_one_sided_run(x, y, volume, ell, inv_ell, x_i, y_i, inv_ell_i, reach2):
+    """:func:`own_depth_run`, and how many of the candidates within the support of I are
+    one-sided (beyond their own support). Branch-free, so it runs in SIMD lanes."""
     acc = 0.0
     one_sided = 0
     for k in range(len(x)):
@@ -149,22 +160,26 @@ def own_depth_run(x, y, volume, ell, inv_ell, x_i, y_i, inv_ell_i, reach2):
 
 @njit(cache=True, inline="always")
 def list_one_sided_run(x, y, ell, order, a, b, x_i, y_i, reach2, n_real, partners, slot,
-                       end):
+                       last):
     """List the one-sided partners of I among the cell-ordered candidates ``[a, b)``:
-    within its support (``reach2``), beyond their own. Written from ``slot`` on, none at or
-    past ``end``; returns how many there are and how many of them are real particles."""
+    within its support (``reach2``), beyond their own. Written from ``slot`` on; ``last``
+    is the list's scratch slot, after its room: a list that reaches it has outgrown the
+    room. Returns how many there are and how many of them are real particles.
+
+    Branch-free: every candidate is written to the next free slot, which only the
+    partners then keep (a branch on a condition true for some of the candidates is
+    mispredicted often).
+    """
     found = 0
     real = 0
     for k in range(a, b):
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         reach_k = SUPPORT * ell[k]
-        if r2 < reach2 and r2 >= reach_k * reach_k:
-            j = order[k]
-            if slot + found < end:
-                partners[slot + found] = j
-            found += 1
-            if j < n_real:
-                real += 1
+        partner = (r2 < reach2) & (r2 >= reach_k * reach_k)
+        j = order[k]
+        partners[min(slot + found, last)] = j
+        found += 1 if partner else 0
+        real += 1 if partner & (j < n_real) else 0
     return found, real
 
 
@@ -178,8 +193,8 @@ def relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots, st
     new one if the new room did not fit in it."""
     needed = slots
     for i in range(n_total):
-        if count[i] > start[i + 1] - start[i]:
-            needed += count[i]
+        if count[i] > start[i + 1] - start[i] - 1:
+            needed += count[i] + 1
     if needed > len(partners):
         grown = np.empty(needed + needed // 4, dtype=np.int32)
         for k in range(slots):  # a loop: a slice copy compiles numba's shape-error messages
@@ -188,7 +203,7 @@ def relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots, st
     cx, cy, cell = by_cell[CX], by_cell[CY], by_cell[CELL]
     tail = slots
     for i in range(n_total):  # ascending: start[i + 1] is still the layout's
-        if count[i] <= start[i + 1] - start[i]:
+        if count[i] <= start[i + 1] - start[i] - 1:
             continue
         start[i] = tail
         reach = SUPPORT * fields[ELL, i]
@@ -201,7 +216,7 @@ def relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots, st
                 fields[X, i], fields[Y, i], reach * reach, 0, partners, tail + found,
                 tail + count[i])
             found += listed
-        tail += count[i]
+        tail += count[i] + 1  # its entries and a scratch slot
     return partners
 
 
@@ -216,8 +231,11 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     by :func:`depth_from_reverse`. Each particle, ghosts included, lists the partners it
     reaches that do not reach back (one-sided) in the slots from
     ``start[i]``; ``count[i]`` is set to their number, ``one_sided[i]`` to the number of
-    them on real particles (the first ``n_real``). Returns the number of lists that did not
-    fit their slots (then only their first slots are written: see :func:`relist_outgrown`).
+    them on real particles (the first ``n_real``). A one-sided partner is narrower than I,
+    so a run whose cells hold none narrower (most runs: the smoothing lengths sit at their
+    floor in the bulk) is summed without looking for them. Returns the number of lists
+    that did not fit their slots (then only their first slots are written: see
+    :func:`relist_outgrown`).
     """
     for i in range(n_total):  # serial: a parallel region costs more than this loop
         if status[i] == REMOVED:  # not binned
@@ -227,6 +245,11 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     overflow = 0
     cx, cy, cvol, cell, cinv = (by_cell[CX], by_cell[CY], by_cell[CVOL], by_cell[CELL],
                                 by_cell[CINV])
+    n_cells = len(cell_start) - 1
+    narrowest = np.full(n_cells, np.inf)  # the smallest smoothing length in each cell
+    for c in range(n_cells):
+        for m in range(cell_start[c], cell_start[c + 1]):
+            narrowest[c] = min(narrowest[c], cell[m])
     for m in prange(cell_start[-1]):
         i = order[m]
         x_i = cx[m]
@@ -236,7 +259,7 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
         reach2 = reach * reach
         row_lo, row_hi, col_lo, col_hi = search_window(x_i, y_i, reach, grid)
         first_slot = start[i]
-        room = start[i + 1] - first_slot
+        room = start[i + 1] - first_slot - 1  # and a scratch slot
         found = 0
         reaching = 0
         acc = 0.0
@@ -244,8 +267,16 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             first = row * grid_cols  # a row of cells is one run of the cell order
             a = cell_start[first + col_lo]
             b = cell_start[first + col_hi + 1]
-            run, n_one_sided = own_depth_run(cx[a:b], cy[a:b], cvol[a:b], cell[a:b],
-                                             cinv[a:b], x_i, y_i, inv_ell_i, reach2)
+            narrower = False
+            for c in range(first + col_lo, first + col_hi + 1):
+                narrower |= narrowest[c] < cell[m]
+            if not narrower:
+                acc += own_depth_run(cx[a:b], cy[a:b], cvol[a:b], cinv[a:b], x_i, y_i,
+                                     inv_ell_i, reach2)
+                continue
+            run, n_one_sided = own_depth_and_one_sided_run(
+                cx[a:b], cy[a:b], cvol[a:b], cell[a:b], cinv[a:b], x_i, y_i, inv_ell_i,
+                reach2)
             acc += run
             if n_one_sided > 0:  # rare: a wide particle next to narrow ones
                 listed, real = list_one_sided_run(cx, cy, cell, order, a, b, x_i, y_i,
