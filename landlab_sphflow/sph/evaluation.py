@@ -31,7 +31,9 @@ from .rates import (
     symmetric_gradient_factor,
     velocity_gradient, viscosity_denominator, wave_speed,
 )
-from .simd import PAIR_ERROR_MODEL, PAIR_FASTMATH, SIGNAL_TICK, signal_ticks
+from .simd import (
+    FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, SIGNAL_TICK, signal_ticks, whole_blocks,
+)
 
 # physics: array of scalars passed to the engine
 G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED = range(6)
@@ -184,8 +186,8 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
                                                        grid)
         for row in range(row_lo, row_hi + 1):
             first = row * grid_cols
-            a = cell_start[first + col_lo]
-            b = cell_start[first + col_hi + 1]
+            a, b = whole_blocks(cell_start[first + col_lo], cell_start[first + col_hi + 1],
+                                cell_start[first], cell_start[first + grid_cols], FORCE_BLOCK)
             px, py, run_signal = own_forces_run(
                 cx[a:b], cy[a:b], cvx[a:b], cvy[a:b], cell[a:b], cinv[a:b], ccs[a:b],
                 cpf[a:b], ch[a:b], cvol[a:b], csxx[a:b], csxy[a:b], csyy[a:b], fields, i,

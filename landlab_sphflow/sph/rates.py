@@ -24,7 +24,7 @@ from ..particles import (
 )
 from .kernels import SUPPORT, kernel_gradient_factor, kernel_w_reciprocal
 from .neighbours import search_window
-from .simd import PAIR_ERROR_MODEL, PAIR_FASTMATH
+from .simd import DEPTH_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, whole_blocks
 ARTIFICIAL_VISCOSITY = 0.5
 """Monaghan's alpha for the artificial viscosity (dimensionless)."""
 
@@ -267,16 +267,18 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             first = row * grid_cols  # a row of cells is one run of the cell order
             a = cell_start[first + col_lo]
             b = cell_start[first + col_hi + 1]
+            lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
+                                  DEPTH_BLOCK)
             narrower = False
             for c in range(first + col_lo, first + col_hi + 1):
                 narrower |= narrowest[c] < cell[m]
             if not narrower:
-                acc += own_depth_run(cx[a:b], cy[a:b], cvol[a:b], cinv[a:b], x_i, y_i,
-                                     inv_ell_i, reach2)
+                acc += own_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], cinv[lo:hi], x_i,
+                                     y_i, inv_ell_i, reach2)
                 continue
             run, n_one_sided = own_depth_and_one_sided_run(
-                cx[a:b], cy[a:b], cvol[a:b], cell[a:b], cinv[a:b], x_i, y_i, inv_ell_i,
-                reach2)
+                cx[lo:hi], cy[lo:hi], cvol[lo:hi], cell[lo:hi], cinv[lo:hi], x_i, y_i,
+                inv_ell_i, reach2)
             acc += run
             if n_one_sided > 0:  # rare: a wide particle next to narrow ones
                 listed, real = list_one_sided_run(cx, cy, cell, order, a, b, x_i, y_i,
@@ -359,8 +361,9 @@ def velocity_gradient(n_real, fields, by_cell, status, cell_start, grid, reverse
         f = 0.0
         for row in range(row_lo, row_hi + 1):
             first = row * grid_cols
-            lo = cell_start[first + col_lo]
-            hi = cell_start[first + col_hi + 1]
+            lo, hi = whole_blocks(cell_start[first + col_lo], cell_start[first + col_hi + 1],
+                                  cell_start[first], cell_start[first + grid_cols],
+                                  DEPTH_BLOCK)
             ga, gb, ge, gf = own_velocity_gradient_run(
                 cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cvol[lo:hi], ch[lo:hi],
                 cinv[lo:hi], x_i, y_i, vx_i, vy_i, inv_ell_i, reach * reach)

@@ -37,3 +37,28 @@ def signal_ticks(speed):
     CFL step from it is never longer). An integer maximum vectorises without ``nsz``, a
     float one does not."""
     return int(speed * (1.0 / SIGNAL_TICK)) + 1
+
+
+DEPTH_BLOCK = 8
+"""Candidates one iteration of the depth and velocity-gradient loops' SIMD code handles."""
+FORCE_BLOCK = 4
+"""Candidates one iteration of the force loop's SIMD code handles. Both as LLVM's loop
+vectoriser lays the loops out on this x86 machine (vector width times interleave, seen as
+the steps in the cost per run: ``benchmarks/run_length.py``); another CPU may differ, which
+costs speed, never correctness."""
+
+
+@njit(cache=True, inline="always")
+def whole_blocks(a, b, row_start, row_end, block):
+    """The run ``[a, b)`` of a row of cells ``[row_start, row_end)`` widened to a whole
+    number of ``block`` candidates where the row has them, forward first.
+
+    A candidate left over from the vector iterations is evaluated in scalar code, which
+    costs several times as much (the remainder of a run of ~20 took about a third of a
+    pass). The added candidates lie in cells of the same row outside the search window,
+    so beyond the support: the loops mask them like any other candidate outside it.
+    """
+    extra = (block - (b - a) % block) % block
+    hi = min(b + extra, row_end)
+    lo = max(a - (extra - (hi - b)), row_start)
+    return lo, hi
