@@ -71,7 +71,7 @@ def test_cells_coarsen_when_a_few_particles_span_a_large_box():
     assert len(cell_start) == grid[3] * grid[4] + 1
     assert sorted(order) == [0, 1, 2] and cell_start[-1] == 3
     for i in range(3):  # each particle sits in the cell that lists it
-        col = int((x[i] - grid[0]) / grid[2])
+        col = int((x[i] - grid[0]) / grid[5])
         row = int((y[i] - grid[1]) / grid[2])
         assert cell_of[i] == row * grid[3] + col
 

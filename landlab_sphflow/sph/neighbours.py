@@ -27,6 +27,12 @@ from numba import njit, prange
 
 from ..particles import CELL, CINV, REMOVED, X, Y
 
+COLUMNS_PER_CELL_HEIGHT = 4
+"""Cells are this many times taller than wide. The pair loops walk each row of cells of a
+search window as one run; narrow columns end the runs closer to the support's disc (a
+window of a support of the cell height spans 4.5 instead of 6 smoothing lengths of a row
+on average: a quarter fewer candidates), while a particle still has three runs, as long
+as with square cells but for that trim."""
 MAX_CELLS_PER_PARTICLE = 4
 """Cells are made coarser (doubled) until there are at most this many per binned particle,
 so a thin flow spread over a large box cannot make the cell index outgrow the particles."""
@@ -42,10 +48,11 @@ room."""
 def bin_particles(x, y, status, n, cell_size, cell_of, order):
     """Sort the first ``n`` particles (those not removed) into cells.
 
-    Returns ``(grid, cell_start)`` with ``grid = [x_min, y_min, size, n_cols, n_rows]``
-    (``size`` is ``cell_size``, doubled as often as ``MAX_CELLS_PER_PARTICLE`` needs);
-    ``cell_of[i]`` is set to the cell of particle ``i`` (-1 for removed ones) and
-    ``order`` to the particle indices by cell.
+    Cells are ``cell_size`` tall and ``cell_size / COLUMNS_PER_CELL_HEIGHT`` wide. Returns
+    ``(grid, cell_start)`` with ``grid = [x_min, y_min, height, n_cols, n_rows, width]``
+    (both sizes doubled as often as ``MAX_CELLS_PER_PARTICLE`` needs); ``cell_of[i]`` is
+    set to the cell of particle ``i`` (-1 for removed ones) and ``order`` to the particle
+    indices by cell.
     """
     x_min = np.inf
     y_min = np.inf
@@ -57,18 +64,21 @@ def bin_particles(x, y, status, n, cell_size, cell_of, order):
             x_max = max(x_max, x[i])
             y_min = min(y_min, y[i])
             y_max = max(y_max, y[i])
+    width = cell_size / COLUMNS_PER_CELL_HEIGHT
     if x_min > x_max:
-        return np.array([0.0, 0.0, cell_size, 1.0, 1.0]), np.zeros(2, dtype=np.int64)
-    n_cols = int((x_max - x_min) / cell_size) + 1
+        return (np.array([0.0, 0.0, cell_size, 1.0, 1.0, width]),
+                np.zeros(2, dtype=np.int64))
+    n_cols = int((x_max - x_min) / width) + 1
     n_rows = int((y_max - y_min) / cell_size) + 1
     while n_cols * n_rows > MAX_CELLS_PER_PARTICLE * n + 1:
         cell_size *= 2.0
-        n_cols = int((x_max - x_min) / cell_size) + 1
+        width *= 2.0
+        n_cols = int((x_max - x_min) / width) + 1
         n_rows = int((y_max - y_min) / cell_size) + 1
     cell_start = np.zeros(n_cols * n_rows + 1, dtype=np.int64)
     for i in range(n):
         if status[i] != REMOVED:
-            c = int((y[i] - y_min) / cell_size) * n_cols + int((x[i] - x_min) / cell_size)
+            c = int((y[i] - y_min) / cell_size) * n_cols + int((x[i] - x_min) / width)
             cell_of[i] = c
             cell_start[c + 1] += 1
         else:
@@ -81,7 +91,7 @@ def bin_particles(x, y, status, n, cell_size, cell_of, order):
         if c >= 0:
             order[fill[c]] = i
             fill[c] += 1
-    return np.array([x_min, y_min, cell_size, n_cols, n_rows]), cell_start
+    return np.array([x_min, y_min, cell_size, n_cols, n_rows, width]), cell_start
 
 
 @njit(cache=True, inline="always")
@@ -90,13 +100,12 @@ def search_window(x, y, radius, grid):
 
     An empty window has ``row_lo > row_hi`` (callers index ``cell_start`` only inside it).
     """
-    size = grid[2]
     n_cols = int(grid[3])
     n_rows = int(grid[4])
-    col_lo = max(int(math.floor((x - radius - grid[0]) / size)), 0)
-    col_hi = min(int(math.floor((x + radius - grid[0]) / size)), n_cols - 1)
-    row_lo = max(int(math.floor((y - radius - grid[1]) / size)), 0)
-    row_hi = min(int(math.floor((y + radius - grid[1]) / size)), n_rows - 1)
+    col_lo = max(int(math.floor((x - radius - grid[0]) / grid[5])), 0)
+    col_hi = min(int(math.floor((x + radius - grid[0]) / grid[5])), n_cols - 1)
+    row_lo = max(int(math.floor((y - radius - grid[1]) / grid[2])), 0)
+    row_hi = min(int(math.floor((y + radius - grid[1]) / grid[2])), n_rows - 1)
     if col_lo > col_hi or row_lo > row_hi:
         return 0, -1, 0, -1
     return row_lo, row_hi, col_lo, col_hi
