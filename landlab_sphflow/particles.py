@@ -21,11 +21,13 @@ PID = 25
 """Row holding each particle's index at seeding: the engine reorders columns by cell."""
 N_FIELDS = 26
 
-CX, CY, CVOL, CELL, CINV, CVX, CVY, CCS, CPF, CH, CSXX, CSXY, CSYY = range(13)
-"""Rows of ``ParticleState.by_cell``: the fields the pair loops read (and 1/ell), copied in
-cell order every step, so that a row of cells is one contiguous run of memory the loops
-can walk in SIMD lanes (see :mod:`~landlab_sphflow.sph.neighbours`)."""
-N_CELL_ROWS = 13
+(CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CPF, CH, CSXX, CSXY,
+ CSYY) = range(15)
+"""Rows of ``ParticleState.by_cell``: the fields the pair loops read (and the kernel
+constants of each smoothing length, see :func:`~landlab_sphflow.sph.kernels.kernel_constants`),
+copied in cell order every step, so that a row of cells is one contiguous run of memory
+the loops can walk in SIMD lanes (see :mod:`~landlab_sphflow.sph.neighbours`)."""
+N_CELL_ROWS = 15
 
 FLOWING = 0
 RESTING = 1

@@ -12,14 +12,14 @@ import numpy as np
 from numba import njit, prange
 
 from ..particles import (
-    AX, AY, CCS, CELL, CH, CINV, CPF, CS, CSXX, CSXY, CSYY, CVOL, CVX, CVY, CX, CY, DUDX,
+    AX, AY, CCS, CELL, CGNORM, CH, CINVS, CPF, CS, CSXX, CSXY, CSYY, CVOL, CVX, CVY, CX, CY, DUDX,
     DUDY, DVDX, DVDY, ELL, GN, H, HWREL, MUEFF, P1, PF, REMOVED, SIGNAL, SXX, SXY, SYY, VOL,
     VX, VY, X, Y,
 )
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import MIRROR_X, MIRROR_Y, make_ghosts
-from .kernels import SUPPORT
+from .kernels import SUPPORT, kernel_constants
 from .neighbours import (
     bin_particles, copy_rows_by_cell, partner_capacity,
     reverse_partners, search_window,
@@ -101,24 +101,25 @@ def sync_ghosts(fields, n, n_total, source, mirror, rows):
 
 
 @njit(cache=True, inline="always")
-def pair_acceleration(dx, dy, r2, inv_ell_i, inv_ell_j, ell_i, ell_j, dvx, dvy, c_i, c_j,
+def pair_acceleration(dx, dy, r2, kernel_i, kernel_j, ell_i, ell_j, dvx, dvy, c_i, c_j,
                       p_i, p_j, h_i, h_j, v_j, s_i, s_j, stress, rho):
     """Acceleration of I from its pair with J (pressure, viscosity, stress) and their signal
-    speed. ``dx, dy, dvx, dvy``: x_IJ and v_IJ; ``p``: p/h**2; ``s_i, s_j``: the stresses
-    (sxx, sxy, syy), used only if ``stress`` is not None. Branch-free."""
+    speed. ``dx, dy, dvx, dvy``: x_IJ and v_IJ; ``kernel_i, kernel_j``: each particle's
+    reciprocal support and gradient factor (see
+    :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``p``: p/h**2; ``s_i, s_j``: the
+    stresses (sxx, sxy, syy), used only if ``stress`` is not None. Branch-free."""
     r = max(math.sqrt(r2), 1e-300)  # a coincident pair adds nothing but must not divide by 0
-    g = symmetric_gradient_factor(r, inv_ell_i, inv_ell_j)
+    g = symmetric_gradient_factor(r, kernel_i[0], kernel_i[1], kernel_j[0], kernel_j[1])
     vr = dvx * dx + dvy * dy
-    dwx = g * dx
-    dwy = g * dy
-    ax, ay = pressure_pair(p_i, p_j, v_j, dwx, dwy)
     ell = 0.5 * (ell_i + ell_j)
     denominator = viscosity_denominator(r2, ell, 0.5 * (h_i + h_j))
     inv_both = 1.0 / (denominator * r)  # one division for the viscosity and the signal speed
-    qx, qy = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), r * inv_both, v_j, dwx,
-                                       dwy)
-    ax += qx
-    ay += qy
+    along_gradient = (pressure_pair(p_i, p_j, v_j)
+                      + artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), r * inv_both, v_j))
+    dwx = g * dx
+    dwy = g * dy
+    ax = along_gradient * dwx
+    ay = along_gradient * dwy
     if stress is not None:
         sx, sy = stress_pair(s_i[0], s_i[1], s_i[2], s_j[0], s_j[1], s_j[2], h_i, h_j, v_j,
                              rho, dwx, dwy)
@@ -128,8 +129,8 @@ def pair_acceleration(dx, dy, r2, inv_ell_i, inv_ell_j, ell_i, ell_j, dvx, dvy, 
 
 
 @njit(cache=True, inline="always")
-def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fields, i,
-                   reach2, stress, rho):
+def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, sxx, sxy,
+                   syy, fields, i, reach2, stress, rho):
     """Pair accelerations of particle i and its largest signal speed (in ticks, see
     :func:`~landlab_sphflow.sph.simd.signal_ticks`) over one run of cell-ordered candidates
     within its support (branch-free, so in SIMD lanes)."""
@@ -138,7 +139,7 @@ def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fiel
     vx_i = fields[VX, i]
     vy_i = fields[VY, i]
     ell_i = fields[ELL, i]
-    inv_ell_i = 1.0 / ell_i
+    inv_support_i, _, gradient_norm_i = kernel_constants(ell_i)
     c_i = fields[CS, i]
     p_i = fields[PF, i]
     h_i = fields[H, i]
@@ -149,7 +150,8 @@ def own_forces_run(x, y, vx, vy, ell, inv_ell, c, p, h, vol, sxx, sxy, syy, fiel
     for k in range(len(x)):
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         px, py, pair_signal = pair_acceleration(
-            dx, dy, r2, inv_ell_i, inv_ell[k], ell_i, ell[k], vx_i - vx[k], vy_i - vy[k],
+            dx, dy, r2, (inv_support_i, gradient_norm_i), (inv_support[k], gradient_norm[k]),
+            ell_i, ell[k], vx_i - vx[k], vy_i - vy[k],
             c_i, c[k], p_i, p[k], h_i, h[k], vol[k], s_i, (sxx[k], sxy[k], syy[k]), stress,
             rho)
         inside = 1.0 if r2 < reach2 else 0.0  # a factor: a select would need nsz to vectorise
@@ -171,8 +173,9 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
     ``SIGNAL_TICK``) for the CFL step.
     """
     grid_cols = int(grid[3])
-    cx, cy, cvx, cvy, cell, cinv = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
-                                    by_cell[CELL], by_cell[CINV])
+    cx, cy, cvx, cvy, cell = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
+                              by_cell[CELL])
+    cinvs, cgnorm = by_cell[CINVS], by_cell[CGNORM]
     ccs, cpf, ch, cvol = by_cell[CCS], by_cell[CPF], by_cell[CH], by_cell[CVOL]
     csxx, csxy, csyy = by_cell[CSXX], by_cell[CSXY], by_cell[CSYY]
     for i in prange(n):
@@ -189,19 +192,21 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             a, b = whole_blocks(cell_start[first + col_lo], cell_start[first + col_hi + 1],
                                 cell_start[first], cell_start[first + grid_cols], FORCE_BLOCK)
             px, py, run_signal = own_forces_run(
-                cx[a:b], cy[a:b], cvx[a:b], cvy[a:b], cell[a:b], cinv[a:b], ccs[a:b],
-                cpf[a:b], ch[a:b], cvol[a:b], csxx[a:b], csxy[a:b], csyy[a:b], fields, i,
+                cx[a:b], cy[a:b], cvx[a:b], cvy[a:b], cell[a:b], cinvs[a:b], cgnorm[a:b],
+                ccs[a:b], cpf[a:b], ch[a:b], cvol[a:b], csxx[a:b], csxy[a:b], csyy[a:b], fields, i,
                 reach * reach, stress, rho)
             ax += px
             ay += py
             signal = max(signal, run_signal)
-        inv_ell_i = 1.0 / fields[ELL, i]
+        inv_support_i, _, gradient_norm_i = kernel_constants(fields[ELL, i])
         s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
             dx, dy, r2 = separation(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j])
+            inv_support_j, _, gradient_norm_j = kernel_constants(fields[ELL, j])
             px, py, pair_signal = pair_acceleration(
-                dx, dy, r2, inv_ell_i, 1.0 / fields[ELL, j], fields[ELL, i], fields[ELL, j],
+                dx, dy, r2, (inv_support_i, gradient_norm_i), (inv_support_j, gradient_norm_j),
+                fields[ELL, i], fields[ELL, j],
                 fields[VX, i] - fields[VX, j], fields[VY, i] - fields[VY, j],
                 fields[CS, i], fields[CS, j], fields[PF, i], fields[PF, j], fields[H, i],
                 fields[H, j], fields[VOL, j], s_i, (fields[SXX, j], fields[SXY, j],

@@ -26,28 +26,43 @@ def kernel_w(r, ell):
     >>> kernel_w(2.0, 1.0)
     0.0
     """
-    return kernel_w_reciprocal(r, 1.0 / ell)
+    inv_support, w_norm, _ = kernel_constants(ell)
+    return kernel_w_from(r, inv_support, w_norm)
 
 
 @njit(cache=True, inline="always")
-def kernel_w_reciprocal(r, inv_ell):
-    """W(r, ell) from 1/ell: the pair loops take each particle's reciprocal once, not per
-    pair (a division costs several multiplications). Branch-free (zero beyond the support
-    through the clipped factor), so loops over candidates can run in SIMD lanes."""
-    q = r * inv_ell
-    t = max(1.0 - 0.5 * q, 0.0)
-    return _SIGMA * inv_ell * inv_ell * t * t * t * t * (1.0 + 2.0 * q)
+def kernel_constants(ell):
+    """A particle's kernel constants ``(1/(2 ell), 4 sigma/(2 ell)**2 ... )``: the reciprocal
+    support and the factors in front of W and of its gradient factor.
+
+    With s = 1/(2 ell) (so q/2 = r s), W = sigma/ell**2 t**4 (1 + 2q) = 4 sigma s**2 t**4
+    (1 + 4 r s) and (1/r) dW/dr = -5 sigma/ell**4 t**3 = -80 sigma s**4 t**3, where
+    t = 1 - r s. The pair loops take them from the cell-ordered copy (worked out once a
+    particle, not once a pair).
+    """
+    s = 1.0 / (SUPPORT * ell)
+    s2 = s * s
+    return s, 4.0 * _SIGMA * s2, -80.0 * _SIGMA * s2 * s2
 
 
 @njit(cache=True, inline="always")
-def kernel_gradient_factor(r, inv_ell):
-    """(1/r) dW/dr(r, ell) in 1/m**4, from 1/ell: grad W = this times the separation vector.
+def kernel_w_from(r, inv_support, w_norm):
+    """W(r, ell) from the constants of :func:`kernel_constants`. Branch-free (zero beyond
+    the support through the clipped factor), so loops over candidates run in SIMD lanes."""
+    rs = r * inv_support
+    t = max(1.0 - rs, 0.0)
+    t2 = t * t
+    return w_norm * t2 * t2 * (1.0 + 4.0 * rs)
+
+
+@njit(cache=True, inline="always")
+def kernel_gradient_from(r, inv_support, gradient_norm):
+    """(1/r) dW/dr(r, ell) in 1/m**4 from the constants of :func:`kernel_constants`: grad W
+    = this times the separation vector.
 
     dW/dr carries a factor q = r/ell, so over r it needs no division by r and stays finite
     at r = 0 (where the gradient, factor times a zero vector, is zero). Branch-free, zero
     beyond the support.
     """
-    q = r * inv_ell
-    t = max(1.0 - 0.5 * q, 0.0)
-    inv_ell2 = inv_ell * inv_ell
-    return -5.0 * _SIGMA * inv_ell2 * inv_ell2 * t * t * t
+    t = max(1.0 - r * inv_support, 0.0)
+    return gradient_norm * t * t * t

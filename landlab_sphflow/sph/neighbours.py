@@ -25,7 +25,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles import CELL, CINV, REMOVED, X, Y
+from ..particles import CELL, CGNORM, CINVS, CWNORM, REMOVED, X, Y
+from .kernels import kernel_constants
 
 COLUMNS_PER_CELL_HEIGHT = 4
 """Cells are this many times taller than wide. The pair loops walk each row of cells of a
@@ -114,14 +115,16 @@ def search_window(x, y, radius, grid):
 @njit(cache=True, parallel=True)
 def copy_rows_by_cell(fields, order, m, by_cell, rows, targets):
     """Rows ``rows`` of the ``m`` binned particles, in cell order, into rows ``targets`` of
-    ``by_cell``; with the smoothing length (target ``CELL``) also its reciprocal (``CINV``)."""
+    ``by_cell``; with the smoothing length (target ``CELL``) also its kernel constants
+    (``CINVS``, ``CWNORM``, ``CGNORM``)."""
     for k in prange(m):
         j = order[k]
         for r in range(len(rows)):
             value = fields[rows[r], j]
             by_cell[targets[r], k] = value
             if targets[r] == CELL:
-                by_cell[CINV, k] = 1.0 / value
+                by_cell[CINVS, k], by_cell[CWNORM, k], by_cell[CGNORM, k] = kernel_constants(
+                    value)
 
 
 @njit(cache=True)

@@ -19,10 +19,10 @@ from numba import njit, prange
 import numpy as np
 
 from ..particles import (
-    CELL, CH, CINV, CVOL, CVX, CVY, CX, CY, DUDX, DUDY, DVDX, DVDY, ELL, H, REMOVED, VOL, VX,
-    VY, X, Y,
+    CELL, CGNORM, CH, CINVS, CVOL, CVX, CVY, CWNORM, CX, CY, DUDX, DUDY, DVDX, DVDY, ELL, H,
+    REMOVED, VOL, VX, VY, X, Y,
 )
-from .kernels import SUPPORT, kernel_gradient_factor, kernel_w_reciprocal
+from .kernels import SUPPORT, kernel_constants, kernel_gradient_from, kernel_w_from
 from .neighbours import search_window
 from .simd import DEPTH_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, whole_blocks
 ARTIFICIAL_VISCOSITY = 0.5
@@ -56,13 +56,13 @@ def wave_speed(c2, g_n, h):
 
 
 @njit(cache=True, inline="always")
-def pressure_pair(p_i, p_j, v_j, dwx, dwy):
+def pressure_pair(p_i, p_j, v_j):
     """Pressure-gradient term of the SPH momentum equation (form after eq. 50).
 
-    Contribution of J to -grad(p)/h at I: -V_J (p_I/h_I**2 + p_J/h_J**2) grad W_IJ.
+    Contribution of J to -grad(p)/h at I: -V_J (p_I/h_I**2 + p_J/h_J**2) grad W_IJ; returns
+    the factor of grad W_IJ (the pair loop adds the terms along it before multiplying).
     """
-    s = -v_j * (p_i + p_j)
-    return s * dwx, s * dwy
+    return -v_j * (p_i + p_j)
 
 
 @njit(cache=True, inline="always")
@@ -72,16 +72,15 @@ def viscosity_denominator(r2, ell, h_mean):
 
 
 @njit(cache=True, inline="always")
-def artificial_viscosity_pair(vr, ell, c_mean, inv_denominator, v_j, dwx, dwy):
+def artificial_viscosity_pair(vr, ell, c_mean, inv_denominator, v_j):
     """Monaghan's artificial viscosity for shocks, written for depth as density.
 
     Acts only on approaching pairs (``vr`` = v_IJ . x_IJ < 0): Pi_IJ = -alpha c_IJ mu_IJ /
-    h_IJ with mu_IJ = l min(vr, 0) / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ.
-    ``inv_denominator`` is 1 / :func:`viscosity_denominator`. Branch-free (zero for
-    receding pairs through the min).
+    h_IJ with mu_IJ = l min(vr, 0) / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ,
+    returned as the factor of grad W_IJ. ``inv_denominator`` is 1 /
+    :func:`viscosity_denominator`. Branch-free (zero for receding pairs through the min).
     """
-    s = v_j * ARTIFICIAL_VISCOSITY * c_mean * ell * min(vr, 0.0) * inv_denominator
-    return s * dwx, s * dwy
+    return v_j * ARTIFICIAL_VISCOSITY * c_mean * ell * min(vr, 0.0) * inv_denominator
 
 
 @njit(cache=True, inline="always")
@@ -118,32 +117,40 @@ def separation(x_i, y_i, x_j, y_j):
 
 
 @njit(cache=True, inline="always")
-def symmetric_w(r, inv_ell_i, inv_ell_j):
-    """W_IJ = (W(r, l_I) + W(r, l_J)) / 2 from the reciprocal smoothing lengths (exactly
-    W(r, l_I) when the lengths are equal)."""
-    return 0.5 * (kernel_w_reciprocal(r, inv_ell_i) + kernel_w_reciprocal(r, inv_ell_j))
+def symmetric_w(r, inv_support_i, w_norm_i, inv_support_j, w_norm_j):
+    """W_IJ = (W(r, l_I) + W(r, l_J)) / 2 from both particles' kernel constants
+    (:func:`~landlab_sphflow.sph.kernels.kernel_constants`; exactly W(r, l_I) when the
+    lengths are equal)."""
+    return 0.5 * (kernel_w_from(r, inv_support_i, w_norm_i)
+                  + kernel_w_from(r, inv_support_j, w_norm_j))
 
 
 @njit(cache=True, inline="always")
-def symmetric_gradient_factor(r, inv_ell_i, inv_ell_j):
-    """g with grad W_IJ = g x_IJ for the symmetrised kernel (g = (1/r) dW_IJ/dr)."""
-    return 0.5 * (kernel_gradient_factor(r, inv_ell_i) + kernel_gradient_factor(r, inv_ell_j))
+def symmetric_gradient_factor(r, inv_support_i, gradient_norm_i, inv_support_j,
+                              gradient_norm_j):
+    """g with grad W_IJ = g x_IJ for the symmetrised kernel (g = (1/r) dW_IJ/dr), from both
+    particles' kernel constants."""
+    return 0.5 * (kernel_gradient_from(r, inv_support_i, gradient_norm_i)
+                  + kernel_gradient_from(r, inv_support_j, gradient_norm_j))
 
 
 @njit(cache=True, inline="always")
-def own_depth_run(x, y, volume, inv_ell, x_i, y_i, inv_ell_i, reach2):
+def own_depth_run(x, y, volume, inv_support, w_norm, x_i, y_i, inv_support_i, w_norm_i,
+                  reach2):
     """Over one contiguous run of cell-ordered candidates: sum V_J W_IJ of those within
     the support of I (``reach2`` its radius squared). Branch-free, so it runs in SIMD lanes."""
     acc = 0.0
     for k in range(len(x)):
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
-        w = volume[k] * symmetric_w(math.sqrt(r2), inv_ell_i, inv_ell[k])
+        w = volume[k] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i, inv_support[k],
+                                    w_norm[k])
         acc += w if r2 < reach2 else 0.0
     return acc
 
 
 @njit(cache=True, inline="always")
-def own_depth_and_one_sided_run(x, y, volume, ell, inv_ell, x_i, y_i, inv_ell_i, reach2):
+def own_depth_and_one_sided_run(x, y, volume, ell, inv_support, w_norm, x_i, y_i,
+                                inv_support_i, w_norm_i, reach2):
     """:func:`own_depth_run`, and how many of the candidates within the support of I are
     one-sided (beyond their own support). Branch-free, so it runs in SIMD lanes."""
     acc = 0.0
@@ -151,7 +158,8 @@ def own_depth_and_one_sided_run(x, y, volume, ell, inv_ell, x_i, y_i, inv_ell_i,
     for k in range(len(x)):
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         inside = r2 < reach2
-        w = volume[k] * symmetric_w(math.sqrt(r2), inv_ell_i, inv_ell[k])
+        w = volume[k] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i, inv_support[k],
+                                    w_norm[k])
         acc += w if inside else 0.0
         reach_j = SUPPORT * ell[k]
         one_sided += 1 if inside & (r2 >= reach_j * reach_j) else 0
@@ -243,8 +251,8 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             one_sided[i] = 0
     grid_cols = int(grid[3])
     overflow = 0
-    cx, cy, cvol, cell, cinv = (by_cell[CX], by_cell[CY], by_cell[CVOL], by_cell[CELL],
-                                by_cell[CINV])
+    cx, cy, cvol, cell = by_cell[CX], by_cell[CY], by_cell[CVOL], by_cell[CELL]
+    cinvs, cwnorm = by_cell[CINVS], by_cell[CWNORM]
     n_cells = len(cell_start) - 1
     narrowest = np.full(n_cells, np.inf)  # the smallest smoothing length in each cell
     for c in range(n_cells):
@@ -254,7 +262,8 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
         i = order[m]
         x_i = cx[m]
         y_i = cy[m]
-        inv_ell_i = cinv[m]
+        inv_support_i = cinvs[m]
+        w_norm_i = cwnorm[m]
         reach = SUPPORT * cell[m]
         reach2 = reach * reach
         row_lo, row_hi, col_lo, col_hi = search_window(x_i, y_i, reach, grid)
@@ -273,12 +282,12 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             for c in range(first + col_lo, first + col_hi + 1):
                 narrower |= narrowest[c] < cell[m]
             if not narrower:
-                acc += own_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], cinv[lo:hi], x_i,
-                                     y_i, inv_ell_i, reach2)
+                acc += own_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], cinvs[lo:hi],
+                                     cwnorm[lo:hi], x_i, y_i, inv_support_i, w_norm_i, reach2)
                 continue
             run, n_one_sided = own_depth_and_one_sided_run(
-                cx[lo:hi], cy[lo:hi], cvol[lo:hi], cell[lo:hi], cinv[lo:hi], x_i, y_i,
-                inv_ell_i, reach2)
+                cx[lo:hi], cy[lo:hi], cvol[lo:hi], cell[lo:hi], cinvs[lo:hi], cwnorm[lo:hi],
+                x_i, y_i, inv_support_i, w_norm_i, reach2)
             acc += run
             if n_one_sided > 0:  # rare: a wide particle next to narrow ones
                 listed, real = list_one_sided_run(cx, cy, cell, order, a, b, x_i, y_i,
@@ -299,27 +308,31 @@ def depth_from_reverse(n_real, x, y, volume, ell, h, reverse_start, reverse):
     """Add to h_I the partners whose support alone covers I (see :func:`depth_and_partners`)."""
     for i in prange(n_real):
         acc = 0.0
-        inv_ell_i = 1.0 / ell[i]
+        inv_support_i, w_norm_i, _ = kernel_constants(ell[i])
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
             _, _, r2 = separation(x[i], y[i], x[j], y[j])
-            acc += volume[j] * symmetric_w(math.sqrt(r2), inv_ell_i, 1.0 / ell[j])
+            inv_support_j, w_norm_j, _ = kernel_constants(ell[j])
+            acc += volume[j] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i,
+                                           inv_support_j, w_norm_j)
         h[i] += acc
 
 
 @njit(cache=True, inline="always")
-def velocity_gradient_pair(dx, dy, r, inv_ell_i, inv_ell_j, du, dv, volume_j, h_j):
+def velocity_gradient_pair(dx, dy, r, inv_support_i, gradient_norm_i, inv_support_j,
+                           gradient_norm_j, du, dv, volume_j, h_j):
     """Contribution of J to grad v_I: (V_J/h_J)(v_J - v_I) (x) grad W_IJ, as (du/dx, du/dy,
     dv/dx, dv/dy); ``du, dv`` = v_J - v_I."""
-    s = volume_j / h_j * symmetric_gradient_factor(r, inv_ell_i, inv_ell_j)
+    s = volume_j / h_j * symmetric_gradient_factor(r, inv_support_i, gradient_norm_i,
+                                                   inv_support_j, gradient_norm_j)
     gx = s * dx
     gy = s * dy
     return du * gx, du * gy, dv * gx, dv * gy
 
 
 @njit(cache=True, inline="always")
-def own_velocity_gradient_run(x, y, vx, vy, volume, h, inv_ell, x_i, y_i, vx_i, vy_i,
-                              inv_ell_i, reach2):
+def own_velocity_gradient_run(x, y, vx, vy, volume, h, inv_support, gradient_norm, x_i, y_i,
+                              vx_i, vy_i, inv_support_i, gradient_norm_i, reach2):
     """grad v_I summed over one run of cell-ordered candidates within the support of I."""
     a = 0.0
     b = 0.0
@@ -327,8 +340,9 @@ def own_velocity_gradient_run(x, y, vx, vy, volume, h, inv_ell, x_i, y_i, vx_i, 
     f = 0.0
     for k in range(len(x)):
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
-        ga, gb, ge, gf = velocity_gradient_pair(dx, dy, math.sqrt(r2), inv_ell_i, inv_ell[k],
-                                                vx[k] - vx_i, vy[k] - vy_i, volume[k], h[k])
+        ga, gb, ge, gf = velocity_gradient_pair(
+            dx, dy, math.sqrt(r2), inv_support_i, gradient_norm_i, inv_support[k],
+            gradient_norm[k], vx[k] - vx_i, vy[k] - vy_i, volume[k], h[k])
         inside = r2 < reach2
         a += ga if inside else 0.0
         b += gb if inside else 0.0
@@ -343,8 +357,9 @@ def velocity_gradient(n_real, fields, by_cell, status, cell_start, grid, reverse
     """SPH velocity gradient, grad v_I = sum_J (V_J/h_J)(v_J - v_I) (x) grad W_IJ (eq. 24):
     the own support over the cell-ordered copy, then the reverse list."""
     grid_cols = int(grid[3])
-    cx, cy, cvx, cvy, cvol, ch, cinv = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
-                                        by_cell[CVOL], by_cell[CH], by_cell[CINV])
+    cx, cy, cvx, cvy, cvol, ch = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
+                                  by_cell[CVOL], by_cell[CH])
+    cinvs, cgnorm = by_cell[CINVS], by_cell[CGNORM]
     for i in prange(n_real):
         if status[i] == REMOVED:
             continue
@@ -352,7 +367,7 @@ def velocity_gradient(n_real, fields, by_cell, status, cell_start, grid, reverse
         y_i = fields[Y, i]
         vx_i = fields[VX, i]
         vy_i = fields[VY, i]
-        inv_ell_i = 1.0 / fields[ELL, i]
+        inv_support_i, _, gradient_norm_i = kernel_constants(fields[ELL, i])
         reach = SUPPORT * fields[ELL, i]
         row_lo, row_hi, col_lo, col_hi = search_window(x_i, y_i, reach, grid)
         a = 0.0
@@ -366,7 +381,8 @@ def velocity_gradient(n_real, fields, by_cell, status, cell_start, grid, reverse
                                   DEPTH_BLOCK)
             ga, gb, ge, gf = own_velocity_gradient_run(
                 cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cvol[lo:hi], ch[lo:hi],
-                cinv[lo:hi], x_i, y_i, vx_i, vy_i, inv_ell_i, reach * reach)
+                cinvs[lo:hi], cgnorm[lo:hi], x_i, y_i, vx_i, vy_i, inv_support_i,
+                gradient_norm_i, reach * reach)
             a += ga
             b += gb
             e += ge
@@ -374,9 +390,11 @@ def velocity_gradient(n_real, fields, by_cell, status, cell_start, grid, reverse
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
             dx, dy, r2 = separation(x_i, y_i, fields[X, j], fields[Y, j])
+            inv_support_j, _, gradient_norm_j = kernel_constants(fields[ELL, j])
             ga, gb, ge, gf = velocity_gradient_pair(
-                dx, dy, math.sqrt(r2), inv_ell_i, 1.0 / fields[ELL, j],
-                fields[VX, j] - vx_i, fields[VY, j] - vy_i, fields[VOL, j], fields[H, j])
+                dx, dy, math.sqrt(r2), inv_support_i, gradient_norm_i, inv_support_j,
+                gradient_norm_j, fields[VX, j] - vx_i, fields[VY, j] - vy_i, fields[VOL, j],
+                fields[H, j])
             a += ga
             b += gb
             e += ge
