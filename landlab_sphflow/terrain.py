@@ -13,6 +13,9 @@ from scipy import ndimage
 ACTIVE = 0
 WALL = 1
 OPEN = 2
+HAS_WALLS = 4
+"""Entry of ``Terrain.geometry`` (``[x0, y0, dx, dy, has_walls]``): 1.0 if any node is a
+wall, else 0.0 (no mirror ghosts are ever needed then)."""
 
 
 def fill_unusable(z, usable):
@@ -79,7 +82,8 @@ class Terrain:
         self.surfaces = np.ascontiguousarray(
             np.stack([z, zx, zy, zxx, 0.5 * (zxy + zyx), zyy]), dtype=np.float64
         )
-        self.geometry = np.array([x0, y0, dx, dy], dtype=np.float64)
+        self.geometry = np.array([x0, y0, dx, dy, float((self.kind == WALL).any())],
+                                 dtype=np.float64)
         self.wall_distance = wall_distance(self.kind)
 
 

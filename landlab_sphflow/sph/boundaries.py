@@ -12,7 +12,7 @@ import math
 from numba import njit, prange
 
 from ..particles import AX, AY, ELL, REMOVED, VOL, VX, VY, X, XOLD, Y, YOLD
-from ..terrain import OPEN, WALL
+from ..terrain import HAS_WALLS, OPEN, WALL
 
 MIRROR_X = 1
 MIRROR_Y = 2
@@ -105,8 +105,11 @@ def make_ghosts(fields, status, n, kind, wall_distance, geometry, reach, source,
     AY of the real particles serve as scratch for the wall faces (the rate evaluation that
     follows recomputes them), ``source[:n]`` for the slots. A particle whose node is more
     than ``reach`` plus a cell from every wall (``wall_distance``, chessboard cells) has
-    no wall face within reach along its row or column and is not scanned.
+    no wall face within reach along its row or column and is not scanned; on a terrain
+    without walls nothing is scanned.
     """
+    if geometry[HAS_WALLS] == 0.0:
+        return 0
     n_rows, n_cols = kind.shape
     cell = min(geometry[2], geometry[3])
     for i in prange(n):
