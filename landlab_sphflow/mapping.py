@@ -18,6 +18,7 @@ from numba import njit
 from .particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y
 from .seeding import SMOOTHING_RATIO
 from .sph.kernels import SUPPORT, kernel_w
+from .sph.simd import magnitude
 from .terrain import WALL
 
 MIN_FOOTPRINT = 0.5
@@ -49,7 +50,7 @@ def node_weight(kind, geometry, x, y, row, col, ell):
     n_rows, n_cols = kind.shape
     if row < 0 or row >= n_rows or col < 0 or col >= n_cols or kind[row, col] == WALL:
         return 0.0
-    r = math.hypot(geometry[0] + col * geometry[2] - x, geometry[1] + row * geometry[3] - y)
+    r = magnitude(geometry[0] + col * geometry[2] - x, geometry[1] + row * geometry[3] - y)
     return kernel_w(r, ell)
 
 
@@ -163,7 +164,7 @@ def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum
         y_lo = min(y_lo, fields[Y, i])
         y_hi = max(y_hi, fields[Y, i])
         if covers_one_cell(fields, i, geometry):
-            speed = math.hypot(fields[VX, i], fields[VY, i])
+            speed = magnitude(fields[VX, i], fields[VY, i])
             spread_bilinear(fields, i, kind, geometry, speed, volume, momentum)
         else:
             n_wide += 1
@@ -172,7 +173,7 @@ def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum
             if (status[i] == REMOVED or (resting_only and status[i] != RESTING)
                     or covers_one_cell(fields, i, geometry)):
                 continue
-            speed = math.hypot(fields[VX, i], fields[VY, i])
+            speed = magnitude(fields[VX, i], fields[VY, i])
             spread_kernel(fields, i, kind, geometry, speed, volume, momentum, weights)
     if x_lo > x_hi:
         return 0, -1, 0, -1

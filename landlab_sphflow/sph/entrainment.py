@@ -21,6 +21,7 @@ from numba import njit
 
 from ..particles import REMOVED, VOL, VX, VY, X, Y
 from .boundaries import node_of
+from .simd import magnitude
 
 
 @njit(cache=True, inline="always")
@@ -56,7 +57,7 @@ def entrain(fields, status, n, kind, geometry, dt, coefficient, erodible_volume,
     for i in range(n):
         if status[i] == REMOVED:
             continue
-        speed = math.hypot(fields[VX, i], fields[VY, i])
+        speed = magnitude(fields[VX, i], fields[VY, i])
         if speed == 0.0:
             continue
         row, col = node_of(geometry, n_rows, n_cols, fields[X, i], fields[Y, i])

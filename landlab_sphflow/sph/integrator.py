@@ -33,6 +33,7 @@ from .evaluation import (
 from .kernels import SUPPORT
 from .neighbours import sort_by_cell
 from .rates import pore_pressure_decay
+from .simd import magnitude
 
 MAX_CELLS_PER_STEP = 0.9
 """A particle drifts at most this many grid cells per step (below one: never skips a cell)."""
@@ -62,9 +63,9 @@ def particle_time_step(fields, i, physics, stress, cell):
     ell = fields[ELL, i]
     signal = max(fields[SIGNAL, i], 2.0 * fields[CS, i]) + 1e-12
     dt = physics[CFL] * ell / (0.5 * signal)
-    speed = math.hypot(fields[VX, i], fields[VY, i])
+    speed = magnitude(fields[VX, i], fields[VY, i])
     reach = MAX_CELLS_PER_STEP * cell
-    accel = math.hypot(fields[AX, i], fields[AY, i])
+    accel = magnitude(fields[AX, i], fields[AY, i])
     if accel > 0.0:
         dt = min(dt, 0.25 * math.sqrt(ell / accel))
         # the drift uses the kicked speed, at most speed + accel dt / 2
@@ -99,7 +100,7 @@ def clamped_kick(fields, i, half_dt, physics, rheo_kind, rheo):
     """v += a dt/2, then basal resistance reduces |v| towards zero, never past it."""
     vx = fields[VX, i] + half_dt * fields[AX, i]
     vy = fields[VY, i] + half_dt * fields[AY, i]
-    speed = math.hypot(vx, vy)
+    speed = magnitude(vx, vy)
     resistance = basal_resistance(rheo_kind, rheo, fields[H, i], fields[GN, i],
                                   fields[P1, i], fields[HWREL, i], speed, physics[RHO],
                                   physics[RHO_W], physics[G])
@@ -141,7 +142,7 @@ def update_status(fields, status, n):
     for i in prange(n):
         if status[i] == REMOVED:
             continue
-        speed = math.hypot(fields[VX, i], fields[VY, i])
+        speed = magnitude(fields[VX, i], fields[VY, i])
         status[i] = RESTING if speed == 0.0 else FLOWING
         fastest = max(fastest, speed)
     return fastest

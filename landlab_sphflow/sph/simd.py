@@ -8,6 +8,8 @@ results stay independent of the thread count) and divisions need no zero checks
 (numba's ``error_model="numpy"``). The force loop's running maximum of the signal speed
 is taken over integers (:func:`signal_ticks`): a float one would need ``nsz``.
 """
+import math
+
 from numba import njit
 
 PAIR_FASTMATH = {"reassoc", "arcp", "nnan"}
@@ -62,3 +64,11 @@ def whole_blocks(a, b, row_start, row_end, block):
     hi = min(b + extra, row_end)
     lo = max(a - (extra - (hi - b)), row_start)
     return lo, hi
+
+
+@njit(cache=True, inline="always")
+def magnitude(x, y):
+    """sqrt(x**2 + y**2): a speed, an acceleration or a distance. ``math.hypot`` guards
+    against overflow with a library call several times as costly and not vectorisable;
+    these values are nowhere near overflow."""
+    return math.sqrt(x * x + y * y)
