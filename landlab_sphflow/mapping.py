@@ -17,7 +17,7 @@ from numba import njit
 
 from .particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y
 from .seeding import SMOOTHING_RATIO
-from .sph.kernels import SUPPORT, kernel_w
+from .sph.kernels import SUPPORT, kernel_constants, kernel_w_from
 from .sph.simd import magnitude
 from .terrain import WALL
 
@@ -45,13 +45,14 @@ def footprint(fields, i, geometry):
 
 
 @njit(cache=True, inline="always")
-def node_weight(kind, geometry, x, y, row, col, ell):
-    """Kernel weight of node (row, col) for a particle at (x, y); 0 off the grid or on walls."""
+def node_weight(kind, geometry, x, y, row, col, inv_support, w_norm):
+    """Kernel weight of node (row, col) for a particle at (x, y); 0 off the grid or on walls.
+    ``inv_support, w_norm``: the kernel constants of the mapping smoothing length."""
     n_rows, n_cols = kind.shape
     if row < 0 or row >= n_rows or col < 0 or col >= n_cols or kind[row, col] == WALL:
         return 0.0
     r = magnitude(geometry[0] + col * geometry[2] - x, geometry[1] + row * geometry[3] - y)
-    return kernel_w(r, ell)
+    return kernel_w_from(r, inv_support, w_norm)
 
 
 @njit(cache=True, inline="always")
@@ -120,11 +121,12 @@ def spread_kernel(fields, i, kind, geometry, value, volume, momentum, weights):
     x = fields[X, i]
     y = fields[Y, i]
     row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
+    inv_support, w_norm, _ = kernel_constants(ell)
     total = 0.0
     k = 0
     for row in range(row_lo, row_hi + 1):
         for col in range(col_lo, col_hi + 1):
-            weights[k] = node_weight(kind, geometry, x, y, row, col, ell)
+            weights[k] = node_weight(kind, geometry, x, y, row, col, inv_support, w_norm)
             total += weights[k]
             k += 1
     if total > 0.0:
