@@ -35,8 +35,10 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
         for a in range(0, len(x) - run, STRIDE):
             b = a + run
             if kind == 0:
-                acc += own_depth_run(x[a:b], y[a:b], a_row[a:b], b_row[a:b], a_row[a:b],
-                                     0.5, 0.5, 0.5, 0.3, 0.25)
+                h, one_sided = own_depth_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
+                                             b_row[a:b], a_row[a:b], 0.5, 0.5, 0.5, 0.3,
+                                             0.25)
+                acc += h + one_sided
             elif kind == 1:
                 g = own_velocity_gradient_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
                                               a_row[a:b], b_row[a:b], b_row[a:b], a_row[a:b],

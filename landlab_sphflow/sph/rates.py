@@ -135,24 +135,11 @@ def symmetric_gradient_factor(r, inv_support_i, gradient_norm_i, inv_support_j,
 
 
 @njit(cache=True, inline="always")
-def own_depth_run(x, y, volume, inv_support, w_norm, x_i, y_i, inv_support_i, w_norm_i,
+def own_depth_run(x, y, volume, ell, inv_support, w_norm, x_i, y_i, inv_support_i, w_norm_i,
                   reach2):
     """Over one contiguous run of cell-ordered candidates: sum V_J W_IJ of those within
-    the support of I (``reach2`` its radius squared). Branch-free, so it runs in SIMD lanes."""
-    acc = 0.0
-    for k in range(len(x)):
-        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
-        w = volume[k] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i, inv_support[k],
-                                    w_norm[k])
-        acc += w if r2 < reach2 else 0.0
-    return acc
-
-
-@njit(cache=True, inline="always")
-def own_depth_and_one_sided_run(x, y, volume, ell, inv_support, w_norm, x_i, y_i,
-                                inv_support_i, w_norm_i, reach2):
-    """:func:`own_depth_run`, and how many of the candidates within the support of I are
-    one-sided (beyond their own support). Branch-free, so it runs in SIMD lanes."""
+    the support of I (``reach2`` its radius squared), and how many of them are one-sided
+    (beyond their own support). Branch-free, so it runs in SIMD lanes."""
     acc = 0.0
     one_sided = 0
     for k in range(len(x)):
@@ -239,11 +226,8 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     by :func:`depth_from_reverse`. Each particle, ghosts included, lists the partners it
     reaches that do not reach back (one-sided) in the slots from
     ``start[i]``; ``count[i]`` is set to their number, ``one_sided[i]`` to the number of
-    them on real particles (the first ``n_real``). A one-sided partner is narrower than I,
-    so a run whose cells hold none narrower (most runs: the smoothing lengths sit at their
-    floor in the bulk) is summed without looking for them. Returns the number of lists
-    that did not fit their slots (then only their first slots are written: see
-    :func:`relist_outgrown`).
+    them on real particles (the first ``n_real``). Returns the number of lists that did not
+    fit their slots (then only their first slots are written: see :func:`relist_outgrown`).
     """
     for i in range(n_total):  # serial: a parallel region costs more than this loop
         if status[i] == REMOVED:  # not binned
@@ -253,11 +237,6 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     overflow = 0
     cx, cy, cvol, cell = by_cell[CX], by_cell[CY], by_cell[CVOL], by_cell[CELL]
     cinvs, cwnorm = by_cell[CINVS], by_cell[CWNORM]
-    n_cells = len(cell_start) - 1
-    narrowest = np.full(n_cells, np.inf)  # the smallest smoothing length in each cell
-    for c in range(n_cells):
-        for m in range(cell_start[c], cell_start[c + 1]):
-            narrowest[c] = min(narrowest[c], cell[m])
     for m in prange(cell_start[-1]):
         i = order[m]
         x_i = cx[m]
@@ -278,14 +257,7 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             b = cell_start[first + col_hi + 1]
             lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
                                   DEPTH_BLOCK)
-            narrower = False
-            for c in range(first + col_lo, first + col_hi + 1):
-                narrower |= narrowest[c] < cell[m]
-            if not narrower:
-                acc += own_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], cinvs[lo:hi],
-                                     cwnorm[lo:hi], x_i, y_i, inv_support_i, w_norm_i, reach2)
-                continue
-            run, n_one_sided = own_depth_and_one_sided_run(
+            run, n_one_sided = own_depth_run(
                 cx[lo:hi], cy[lo:hi], cvol[lo:hi], cell[lo:hi], cinvs[lo:hi], cwnorm[lo:hi],
                 x_i, y_i, inv_support_i, w_norm_i, reach2)
             acc += run
