@@ -27,7 +27,7 @@ from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import (
     bin_particles, copy_rows_by_cell, partner_capacity, reverse_partners, search_window,
 )
-from landlab_sphflow.sph.rates import depth_and_partners, depth_from_reverse, relist_outgrown
+from landlab_sphflow.sph.depth import depth_and_partners, depth_from_reverse, relist_outgrown
 
 from throughput import case
 

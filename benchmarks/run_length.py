@@ -1,12 +1,12 @@
 """Cost of one run of the SIMD pair loops against its length: why runs are whole blocks.
 
-The pair loops (``sph/rates.py``, ``sph/evaluation.py``) sum over contiguous runs of
-cell-ordered candidates. LLVM's loop vectoriser handles a fixed number of candidates per
-iteration of its SIMD code (vector width times interleave) and leaves the remainder of
-each run to scalar code, which costs several times as much per candidate. This script
-times each run function alone on random data (one thread, warm caches) for run lengths 1 to
-40 and prints ns per run and per candidate: the steps down in the cost per candidate sit at
-the block sizes (``simd.DEPTH_BLOCK``, ``simd.FORCE_BLOCK``).
+The pair loops (``sph/depth.py``, ``sph/rates.py``, ``sph/evaluation.py``) sum over
+contiguous runs of cell-ordered candidates. LLVM's loop vectoriser handles a fixed number
+of candidates per iteration of its SIMD code (vector width times interleave) and leaves the
+remainder of each run to scalar code, which costs several times as much per candidate.
+This script times each run function alone on random data (one thread, warm caches) for
+run lengths 1 to 40 and prints ns per run and per candidate: the steps down in the cost
+per candidate sit at the block sizes (``simd.DEPTH_BLOCK``, ``simd.FORCE_BLOCK``).
 
     python benchmarks/run_length.py
 """
@@ -18,7 +18,8 @@ from numba import njit
 
 from landlab_sphflow.particles import N_FIELDS
 from landlab_sphflow.sph.evaluation import own_forces_run
-from landlab_sphflow.sph.rates import own_depth_run, own_velocity_gradient_run
+from landlab_sphflow.sph.depth import own_depth_run
+from landlab_sphflow.sph.rates import own_velocity_gradient_run
 from landlab_sphflow.sph.simd import (
     DEPTH_BLOCK, FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH,
 )

@@ -24,12 +24,12 @@ from .neighbours import (
     bin_particles, copy_rows_by_cell, partner_capacity,
     reverse_partners, search_window,
 )
+from .depth import depth_and_partners, depth_from_reverse, relist_outgrown
 from .rates import (
-    artificial_viscosity_pair, bingham_depth_averaged_stress, depth_and_partners,
-    depth_from_reverse, normal_gravity, pore_pressure_limit, pressure_coefficient,
-    pressure_pair, relist_outgrown, separation, signal_speed, slope_gravity, stress_pair,
-    symmetric_gradient_factor,
-    velocity_gradient, viscosity_denominator, wave_speed,
+    artificial_viscosity_pair, bingham_depth_averaged_stress, normal_gravity,
+    pore_pressure_limit, pressure_coefficient, pressure_pair, separation, signal_speed,
+    slope_gravity, stress_pair, symmetric_gradient_factor, velocity_gradient,
+    viscosity_denominator, wave_speed,
 )
 from .simd import (
     FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, SIGNAL_TICK, signal_ticks, whole_blocks,
@@ -225,9 +225,10 @@ def find_pairs_and_depth(fields, by_cell, status, n, n_total, cell_of, order, so
     """Bin the particles, copy their positions in cell order, list every particle's
     one-sided partners and sum the depths.
 
-    Cells are one support of the smallest real smoothing length wide; the one-sided lists
-    that outgrow the room laid out for them are listed again in new room
-    (:func:`~landlab_sphflow.sph.rates.relist_outgrown`). Returns ``(grid, cell_start,
+    Cells are one support of the smallest real smoothing length tall and a quarter of it
+    wide (``neighbours.COLUMNS_PER_CELL_HEIGHT``); the one-sided lists that outgrow the
+    room laid out for them are listed again in new room
+    (:func:`~landlab_sphflow.sph.depth.relist_outgrown`). Returns ``(grid, cell_start,
     partners, reverse)``: the cells, and the list arrays (new larger ones when the lists
     outgrew them; rare). The binning's cell index, at most four cells a particle, is the
     only array a step allocates every time.

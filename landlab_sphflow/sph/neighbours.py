@@ -8,7 +8,7 @@ particle indices cell by cell, row by row of cells; the particles of cell ``c`` 
 (:func:`copy_rows_by_cell`): each row of cells of a
 search window is then one contiguous run of memory, which the loops walk branch-free in
 SIMD lanes (every candidate evaluated, those outside the support masked). The engine's
-cells are one support of the smallest smoothing length wide.
+cells are one support of the smallest smoothing length tall and a quarter of it wide.
 
 With variable smoothing lengths a pair interacts if either support covers the other
 particle. Each particle sums over the cells within its own support only; a candidate

@@ -56,9 +56,10 @@ def whole_blocks(a, b, row_start, row_end, block):
     number of ``block`` candidates where the row has them, forward first.
 
     A candidate left over from the vector iterations is evaluated in scalar code, which
-    costs several times as much (the remainder of a run of ~20 took about a third of a
-    pass). The added candidates lie in cells of the same row outside the search window,
-    so beyond the support: the loops mask them like any other candidate outside it.
+    costs several times as much (a depth run of 23 candidates took 1.7x as long as one of
+    24: ``benchmarks/run_length.py``). The added candidates lie in cells of the same row
+    outside the search window, so beyond the support: the loops mask them like any other
+    candidate outside it.
     """
     extra = (block - (b - a) % block) % block
     hi = min(b + extra, row_end)
