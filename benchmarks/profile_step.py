@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from landlab_sphflow.mapping import observe
-from landlab_sphflow.particles import ELL, H, REMOVED, VOL, X, Y
+from landlab_sphflow.particles import ELL, H, REMOVED, X, Y
 from landlab_sphflow.rheology import FRICTIONAL
 from landlab_sphflow.sph import evaluation as ev
 from landlab_sphflow.sph import integrator as eng
@@ -27,7 +27,7 @@ from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import (
     bin_particles, copy_rows_by_cell, partner_capacity, reverse_partners, search_window,
 )
-from landlab_sphflow.sph.depth import depth_and_partners, depth_from_reverse, relist_outgrown
+from landlab_sphflow.sph.depth import depth_and_partners, relist_outgrown
 
 from throughput import case
 
@@ -88,9 +88,6 @@ def stages(sim):
         s.reverse = reverse_partners(n, shared["n_total"], s.pair_start, s.pair_count,
                                      s.partners, s.reverse_start, s.reverse, s.cell_of)
 
-    def reverse_depth():
-        depth_from_reverse(n, f[X], f[Y], f[VOL], f[ELL], f[H], s.reverse_start, s.reverse)
-
     def copy_flow_rows():
         copy_rows_by_cell(f, s.order, shared["cells"][1][-1], s.by_cell, ev.FLOW_ROWS,
                           ev.FLOW_ROWS_BY_CELL)
@@ -109,15 +106,14 @@ def stages(sim):
         ("copy x, y, V, ell", copy_positions),
         ("search + depth", own_search),
         ("reverse lists", reverse),
-        ("reverse depth", reverse_depth),
-        ("terrain terms", lambda: ev.terrain_terms(f, st, n, t.surfaces, t.geometry,
-                                                   sim.physics, sim.rheo_kind)),
+        ("reverse depth + terrain", lambda: ev.reverse_depth_and_terrain(
+            f, st, n, s.reverse_start, s.reverse, t.surfaces, t.geometry, sim.physics,
+            sim.rheo_kind)),
         ("copy v, c, p, h", copy_flow_rows),
         ("pair forces", forces),
-        ("kick, ell, time step", lambda: eng.finish_step(f, st, n, 0.0, sim.physics,
-                                                         sim.rheo_kind, sim.rheo, sim.stress,
-                                                         sim.law, t.geometry)),
-        ("status", lambda: eng.update_status(f, st, n)),
+        ("kick, ell, step, status", lambda: eng.finish_step(f, st, n, 0.0, sim.physics,
+                                                            sim.rheo_kind, sim.rheo,
+                                                            sim.stress, sim.law, t.geometry)),
         ("observers", lambda: observe(f, st, n, t.kind, t.geometry, 0.0, 0.05,
                                       sim._scratch_volume, sim._scratch_momentum,
                                       sim._scratch_weights, *peaks)),

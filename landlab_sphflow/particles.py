@@ -22,12 +22,14 @@ PID = 25
 N_FIELDS = 26
 
 (CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CPF, CH, CSXX, CSXY,
- CSYY) = range(15)
+ CSYY, CCHANGES) = range(16)
 """Rows of ``ParticleState.by_cell``: the fields the pair loops read (and the kernel
 constants of each smoothing length, see :func:`~landlab_sphflow.sph.kernels.kernel_constants`),
 copied in cell order every step, so that a row of cells is one contiguous run of memory
-the loops can walk in SIMD lanes (see :mod:`~landlab_sphflow.sph.neighbours`)."""
-N_CELL_ROWS = 15
+the loops can walk in SIMD lanes (see :mod:`~landlab_sphflow.sph.neighbours`). Row
+``CCHANGES`` counts the changes of smoothing length along that order (see
+:func:`~landlab_sphflow.sph.neighbours.count_length_changes`)."""
+N_CELL_ROWS = 16
 
 FLOWING = 0
 RESTING = 1

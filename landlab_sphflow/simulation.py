@@ -112,8 +112,9 @@ class Simulation:
             s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
             self.law, self.rheo_kind, self.rheo, self.stress,
         )
-        return finish_step(s.fields, s.status, s.n, 0.0, self.physics, self.rheo_kind,
-                           self.rheo, self.stress, self.law, t.geometry)
+        dt, _ = finish_step(s.fields, s.status, s.n, 0.0, self.physics, self.rheo_kind,
+                            self.rheo, self.stress, self.law, t.geometry)
+        return dt
 
     def run(self, t_end, progress=None, max_steps=None, stop_at_rest=True):
         """Advance to ``t_end`` (s); returns the steps taken.

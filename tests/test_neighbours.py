@@ -7,6 +7,7 @@ from landlab import RasterModelGrid
 from landlab_sphflow import Frictional, SPHRunout
 from landlab_sphflow.particles import ELL, H, REMOVED, VOL, X, Y, ParticleState
 from landlab_sphflow.sph.boundaries import make_ghosts
+from landlab_sphflow.sph.depth import reverse_depth
 from landlab_sphflow.sph.evaluation import evaluate_rates, find_pairs_and_depth
 from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
 from landlab_sphflow.sph.neighbours import MAX_CELLS_PER_PARTICLE, bin_particles
@@ -53,6 +54,9 @@ def test_one_sided_and_reverse_lists_and_depths_match_brute_force(seed):
         s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse)
     assert len(s.partners) > 10, "the one-sided lists did not grow"
     assert s.reverse_start[n] > 0, "no one-sided pair: the reverse lists went untested"
+    for i in range(n):  # the reverse partners' share, as the engine's next pass adds it
+        s.fields[H, i] += reverse_depth(i, s.fields[X], s.fields[Y], s.fields[VOL],
+                                        s.fields[ELL], s.reverse_start, s.reverse)
     one_sided, reverse, depth = brute_force(x, y, ell, volume)
     for i in range(n):
         check_lists(s, i, one_sided[i], reverse[i])

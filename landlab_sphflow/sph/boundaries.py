@@ -9,7 +9,7 @@ is removed and its volume booked as outflow.
 """
 import math
 
-from numba import njit, prange
+from numba import njit
 
 from ..particles import AX, AY, ELL, REMOVED, VOL, VX, VY, X, XOLD, Y, YOLD
 from ..terrain import HAS_WALLS, OPEN, WALL
@@ -93,15 +93,16 @@ def _add_ghost(fields, status, source, mirror, slot, i, x, y, flags):
     mirror[slot] = flags
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def make_ghosts(fields, status, n, kind, wall_distance, geometry, reach, source, mirror):
     """Append mirror ghosts of the live particles within ``reach`` of a wall line.
 
     A particle near one wall gets one ghost; near a concave corner (a wall along x and one
     along y) also the ghost mirrored across both. Returns the number of ghosts, which
-    occupy columns n, n + 1, ... (the arrays hold three per particle), in particle order
-    whatever the number of threads: the walls are found in parallel, each particle's first
-    ghost slot by a serial running sum, then the ghosts are written in parallel. Rows AX and
+    occupy columns n, n + 1, ... (the arrays hold three per particle), in particle order:
+    the walls are found first, each particle's first ghost slot by a running sum, then the
+    ghosts are written. Serial: it is a small share of a step, and a parallel version of
+    it took ~2-5 s longer to compile. Rows AX and
     AY of the real particles serve as scratch for the wall faces (the rate evaluation that
     follows recomputes them), ``source[:n]`` for the slots. A particle whose node is more
     than ``reach`` plus a cell from every wall (``wall_distance``, chessboard cells) has
@@ -112,7 +113,7 @@ def make_ghosts(fields, status, n, kind, wall_distance, geometry, reach, source,
         return 0
     n_rows, n_cols = kind.shape
     cell = min(geometry[2], geometry[3])
-    for i in prange(n):
+    for i in range(n):
         source[i] = 0
         if status[i] == REMOVED:
             continue
@@ -136,9 +137,9 @@ def make_ghosts(fields, status, n, kind, wall_distance, geometry, reach, source,
         count = source[i]
         source[i] = slot
         slot += count
-    if slot == n:  # no particle near a wall: no second parallel region
+    if slot == n:  # no particle near a wall
         return 0
-    for i in prange(n):
+    for i in range(n):
         if status[i] == REMOVED:
             continue
         fx = fields[AX, i]

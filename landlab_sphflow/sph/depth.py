@@ -5,7 +5,7 @@ of I, each row of cells of its search window one contiguous run of the cell-orde
 (SIMD, see :mod:`.simd`). With variable smoothing lengths a narrower partner may lie within
 the support of I but not reach back: the depth pass lists those *one-sided* partners, so
 that :func:`~landlab_sphflow.sph.neighbours.reverse_partners` can turn them round for the
-narrow particle (see :mod:`.neighbours`); :func:`depth_from_reverse` then adds them to its
+narrow particle (see :mod:`.neighbours`); :func:`reverse_depth` then adds them to its
 depth.
 """
 import math
@@ -13,9 +13,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles import CELL, CWNORM, CINVS, CVOL, CX, CY, ELL, REMOVED, X, Y
-from .kernels import SUPPORT, kernel_constants
-from .neighbours import search_window
+from ..particles import CCHANGES, CELL, CWNORM, CINVS, CVOL, CX, CY, ELL, REMOVED, X, Y
+from .kernels import SUPPORT, kernel_constants, kernel_w_from
+from .neighbours import search_window, shares_smoothing_length
 from .rates import separation, symmetric_w
 from .simd import DEPTH_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, whole_blocks
 
@@ -37,6 +37,19 @@ def own_depth_run(x, y, volume, ell, inv_support, w_norm, x_i, y_i, inv_support_
         reach_j = SUPPORT * ell[k]
         one_sided += 1 if inside & (r2 >= reach_j * reach_j) else 0
     return acc, one_sided
+
+
+@njit(cache=True, inline="always")
+def uniform_depth_run(x, y, volume, x_i, y_i, inv_support_i, w_norm_i, reach2):
+    """:func:`own_depth_run` for a run whose candidates in the window all share the smoothing
+    length of I: then W_IJ = W(r, l_I), bit for bit, and none is one-sided (a third of the
+    operations a candidate, and half the rows read)."""
+    acc = 0.0
+    for k in range(len(x)):
+        _, _, r2 = separation(x_i, y_i, x[k], y[k])
+        w = volume[k] * kernel_w_from(math.sqrt(r2), inv_support_i, w_norm_i)
+        acc += w if r2 < reach2 else 0.0
+    return acc
 
 
 @njit(cache=True, inline="always")
@@ -109,7 +122,7 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     h_I = sum_J V_J W_IJ (the paper's form after eq. 50) over the particles within the
     support of I (itself included), each row of cells of its window one contiguous run of
     the cell-ordered copy ``by_cell``; the partners whose support alone covers I are added
-    by :func:`depth_from_reverse`. Each particle, ghosts included, lists the partners it
+    by :func:`reverse_depth`. Each particle, ghosts included, lists the partners it
     reaches that do not reach back (one-sided) in the slots from
     ``start[i]``; ``count[i]`` is set to their number, ``one_sided[i]`` to the number of
     them on real particles (the first ``n_real``). Returns the number of lists that did not
@@ -122,7 +135,7 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     grid_cols = int(grid[3])
     overflow = 0
     cx, cy, cvol, cell = by_cell[CX], by_cell[CY], by_cell[CVOL], by_cell[CELL]
-    cinvs, cwnorm = by_cell[CINVS], by_cell[CWNORM]
+    cinvs, cwnorm, changes = by_cell[CINVS], by_cell[CWNORM], by_cell[CCHANGES]
     for m in prange(cell_start[-1]):
         i = order[m]
         x_i = cx[m]
@@ -143,6 +156,10 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             b = cell_start[first + col_hi + 1]
             lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
                                   DEPTH_BLOCK)
+            if shares_smoothing_length(cell, changes, a, b, cell[m]):
+                acc += uniform_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], x_i, y_i,
+                                         inv_support_i, w_norm_i, reach2)
+                continue
             run, n_one_sided = own_depth_run(
                 cx[lo:hi], cy[lo:hi], cvol[lo:hi], cell[lo:hi], cinvs[lo:hi], cwnorm[lo:hi],
                 x_i, y_i, inv_support_i, w_norm_i, reach2)
@@ -161,16 +178,16 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
     return overflow
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
-def depth_from_reverse(n_real, x, y, volume, ell, h, reverse_start, reverse):
-    """Add to h_I the partners whose support alone covers I (see :func:`depth_and_partners`)."""
-    for i in prange(n_real):
-        acc = 0.0
-        inv_support_i, w_norm_i, _ = kernel_constants(ell[i])
-        for k in range(reverse_start[i], reverse_start[i + 1]):
-            j = reverse[k]
-            _, _, r2 = separation(x[i], y[i], x[j], y[j])
-            inv_support_j, w_norm_j, _ = kernel_constants(ell[j])
-            acc += volume[j] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i,
-                                           inv_support_j, w_norm_j)
-        h[i] += acc
+@njit(cache=True, inline="always")
+def reverse_depth(i, x, y, volume, ell, reverse_start, reverse):
+    """sum_J V_J W_IJ over the partners whose support alone covers I (its reverse list): the
+    part of h_I that :func:`depth_and_partners` leaves out."""
+    acc = 0.0
+    inv_support_i, w_norm_i, _ = kernel_constants(ell[i])
+    for k in range(reverse_start[i], reverse_start[i + 1]):
+        j = reverse[k]
+        _, _, r2 = separation(x[i], y[i], x[j], y[j])
+        inv_support_j, w_norm_j, _ = kernel_constants(ell[j])
+        acc += volume[j] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i, inv_support_j,
+                                       w_norm_j)
+    return acc

@@ -12,19 +12,19 @@ import numpy as np
 from numba import njit, prange
 
 from ..particles import (
-    AX, AY, CCS, CELL, CGNORM, CH, CINVS, CPF, CS, CSXX, CSXY, CSYY, CVOL, CVX, CVY, CX, CY, DUDX,
-    DUDY, DVDX, DVDY, ELL, GN, H, HWREL, MUEFF, P1, PF, REMOVED, SIGNAL, SXX, SXY, SYY, VOL,
-    VX, VY, X, Y,
+    AX, AY, CCHANGES, CCS, CELL, CGNORM, CH, CINVS, CPF, CS, CSXX, CSXY, CSYY, CVOL, CVX,
+    CVY, CX, CY, DUDX, DUDY, DVDX, DVDY, ELL, GN, H, HWREL, MUEFF, P1, PF, REMOVED, SIGNAL,
+    SXX, SXY, SYY, VOL, VX, VY, X, Y,
 )
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import MIRROR_X, MIRROR_Y, make_ghosts
 from .kernels import SUPPORT, kernel_constants
 from .neighbours import (
-    bin_particles, copy_rows_by_cell, partner_capacity,
-    reverse_partners, search_window,
+    bin_particles, copy_rows_by_cell, count_length_changes, partner_capacity,
+    reverse_partners, search_window, shares_smoothing_length,
 )
-from .depth import depth_and_partners, depth_from_reverse, relist_outgrown
+from .depth import depth_and_partners, relist_outgrown, reverse_depth
 from .rates import (
     artificial_viscosity_pair, bingham_depth_averaged_stress, normal_gravity,
     pore_pressure_limit, pressure_coefficient, pressure_pair, separation, signal_speed,
@@ -50,25 +50,36 @@ BINGHAM_RATE_FLOOR_FACTOR = 1.0
 """The yield part of the Bingham in-plane viscosity is capped at this many times mu."""
 
 
-@njit(cache=True, parallel=True)
-def terrain_terms(fields, status, n, surfaces, geometry, physics, rheo_kind):
-    """Per particle: g_n, pressure coefficient, wave speed and slope gravity.
+@njit(cache=True, inline="always")
+def terrain_terms(fields, i, surfaces, geometry, physics, rheo_kind):
+    """Particle i's g_n, pressure coefficient, wave speed and slope gravity.
 
-    With the frictional rheology each basal pore pressure is also capped at liquefaction
-    of the particle's current column (it needs the new g_n and depth; one pass for both).
+    With the frictional rheology its basal pore pressure is also capped at liquefaction of
+    its current column (it needs the new g_n and depth).
     """
+    _, zx, zy, zxx, zxy, zyy = sample_terrain(surfaces, geometry, fields[X, i], fields[Y, i])
+    c2, g_n = normal_gravity(physics[G], zx, zy, zxx, zxy, zyy, fields[VX, i], fields[VY, i])
+    fields[GN, i] = g_n
+    fields[PF, i] = pressure_coefficient(c2, g_n)
+    fields[CS, i] = wave_speed(c2, g_n, fields[H, i])
+    fields[AX, i], fields[AY, i] = slope_gravity(g_n, zx, zy)
+    if rheo_kind == FRICTIONAL:
+        fields[P1, i] = pore_pressure_limit(fields[P1, i], g_n, fields[H, i], physics[RHO],
+                                            physics[RHO_W], fields[HWREL, i])
+
+
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
+def reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surfaces, geometry,
+                              physics, rheo_kind):
+    """Per real particle: the reverse partners' share of its depth, which completes it, then
+    the terrain terms that need it (one pass: one parallel region, the particle's fields
+    read once)."""
     for i in prange(n):
         if status[i] == REMOVED:
             continue
-        _, zx, zy, zxx, zxy, zyy = sample_terrain(surfaces, geometry, fields[X, i], fields[Y, i])
-        c2, g_n = normal_gravity(physics[G], zx, zy, zxx, zxy, zyy, fields[VX, i], fields[VY, i])
-        fields[GN, i] = g_n
-        fields[PF, i] = pressure_coefficient(c2, g_n)
-        fields[CS, i] = wave_speed(c2, g_n, fields[H, i])
-        fields[AX, i], fields[AY, i] = slope_gravity(g_n, zx, zy)
-        if rheo_kind == FRICTIONAL:
-            fields[P1, i] = pore_pressure_limit(fields[P1, i], g_n, fields[H, i], physics[RHO],
-                                                physics[RHO_W], fields[HWREL, i])
+        fields[H, i] += reverse_depth(i, fields[X], fields[Y], fields[VOL], fields[ELL],
+                                      reverse_start, reverse)
+        terrain_terms(fields, i, surfaces, geometry, physics, rheo_kind)
 
 
 @njit(cache=True, parallel=True)
@@ -162,6 +173,39 @@ def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, 
     return ax, ay, signal
 
 
+@njit(cache=True, inline="always")
+def uniform_forces_run(x, y, vx, vy, c, p, h, vol, sxx, sxy, syy, fields, i, reach2, stress,
+                       rho):
+    """:func:`own_forces_run` for a run whose candidates in the window all share the
+    smoothing length of I: each pair's kernel is I's own, so its constants are not read
+    and the symmetrised gradient needs one kernel (the same values, bit for bit)."""
+    x_i = fields[X, i]
+    y_i = fields[Y, i]
+    vx_i = fields[VX, i]
+    vy_i = fields[VY, i]
+    ell_i = fields[ELL, i]
+    inv_support_i, _, gradient_norm_i = kernel_constants(ell_i)
+    kernel_i = (inv_support_i, gradient_norm_i)
+    c_i = fields[CS, i]
+    p_i = fields[PF, i]
+    h_i = fields[H, i]
+    s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
+    ax = 0.0
+    ay = 0.0
+    signal = 0
+    for k in range(len(x)):
+        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
+        px, py, pair_signal = pair_acceleration(
+            dx, dy, r2, kernel_i, kernel_i, ell_i, ell_i, vx_i - vx[k], vy_i - vy[k], c_i,
+            c[k], p_i, p[k], h_i, h[k], vol[k], s_i, (sxx[k], sxy[k], syy[k]), stress, rho)
+        inside = 1.0 if r2 < reach2 else 0.0
+        ax += inside * px
+        ay += inside * py
+        ticks = signal_ticks(inside * pair_signal)
+        signal = ticks if ticks > signal else signal
+    return ax, ay, signal
+
+
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
 def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, stress,
                 rho):
@@ -175,7 +219,7 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
     grid_cols = int(grid[3])
     cx, cy, cvx, cvy, cell = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
                               by_cell[CELL])
-    cinvs, cgnorm = by_cell[CINVS], by_cell[CGNORM]
+    cinvs, cgnorm, changes = by_cell[CINVS], by_cell[CGNORM], by_cell[CCHANGES]
     ccs, cpf, ch, cvol = by_cell[CCS], by_cell[CPF], by_cell[CH], by_cell[CVOL]
     csxx, csxy, csyy = by_cell[CSXX], by_cell[CSXY], by_cell[CSYY]
     for i in prange(n):
@@ -189,12 +233,21 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
                                                        grid)
         for row in range(row_lo, row_hi + 1):
             first = row * grid_cols
-            a, b = whole_blocks(cell_start[first + col_lo], cell_start[first + col_hi + 1],
-                                cell_start[first], cell_start[first + grid_cols], FORCE_BLOCK)
-            px, py, run_signal = own_forces_run(
-                cx[a:b], cy[a:b], cvx[a:b], cvy[a:b], cell[a:b], cinvs[a:b], cgnorm[a:b],
-                ccs[a:b], cpf[a:b], ch[a:b], cvol[a:b], csxx[a:b], csxy[a:b], csyy[a:b], fields, i,
-                reach * reach, stress, rho)
+            a = cell_start[first + col_lo]
+            b = cell_start[first + col_hi + 1]
+            lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
+                                  FORCE_BLOCK)
+            if shares_smoothing_length(cell, changes, a, b, fields[ELL, i]):
+                px, py, run_signal = uniform_forces_run(
+                    cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], ccs[lo:hi], cpf[lo:hi],
+                    ch[lo:hi], cvol[lo:hi], csxx[lo:hi], csxy[lo:hi], csyy[lo:hi], fields, i,
+                    reach * reach, stress, rho)
+            else:
+                px, py, run_signal = own_forces_run(
+                    cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cell[lo:hi], cinvs[lo:hi],
+                    cgnorm[lo:hi], ccs[lo:hi], cpf[lo:hi], ch[lo:hi], cvol[lo:hi],
+                    csxx[lo:hi], csxy[lo:hi], csyy[lo:hi], fields, i, reach * reach, stress,
+                    rho)
             ax += px
             ay += py
             signal = max(signal, run_signal)
@@ -222,8 +275,9 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
 @njit(cache=True)
 def find_pairs_and_depth(fields, by_cell, status, n, n_total, cell_of, order, source, count,
                          start, partners, reverse_start, reverse):
-    """Bin the particles, copy their positions in cell order, list every particle's
-    one-sided partners and sum the depths.
+    """Bin the particles, copy their positions in cell order, sum the depths over the own
+    supports and list every particle's one-sided partners, then turn them round (the
+    reverse partners' share of the depth is added by :func:`reverse_depth_and_terrain`).
 
     Cells are one support of the smallest real smoothing length tall and a quarter of it
     wide (``neighbours.COLUMNS_PER_CELL_HEIGHT``); the one-sided lists that outgrow the
@@ -241,6 +295,7 @@ def find_pairs_and_depth(fields, by_cell, status, n, n_total, cell_of, order, so
                                      cell_of, order)
     copy_rows_by_cell(fields, order, cell_start[-1], by_cell, POSITION_ROWS,
                       POSITION_ROWS_BY_CELL)
+    count_length_changes(by_cell, cell_start[-1])
     slots = partner_capacity(count, start, n, n_total, source)
     if slots > len(partners):
         partners = np.empty(slots + slots // 4, dtype=np.int32)
@@ -252,8 +307,6 @@ def find_pairs_and_depth(fields, by_cell, status, n, n_total, cell_of, order, so
                                    start, count, partners)
     reverse = reverse_partners(n, n_total, start, count, partners, reverse_start, reverse,
                                cell_of)
-    depth_from_reverse(n, fields[X], fields[Y], fields[VOL], fields[ELL], fields[H],
-                       reverse_start, reverse)
     return grid, cell_start, partners, reverse
 
 
@@ -280,7 +333,8 @@ def evaluate_rates(fields, by_cell, status, n, cell_of, order, source, mirror, c
     grid, cell_start, partners, reverse = find_pairs_and_depth(
         fields, by_cell, status, n, n_total, cell_of, order, source, count, start, partners,
         reverse_start, reverse)
-    terrain_terms(fields, status, n, surfaces, geometry, physics, rheo_kind)
+    reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surfaces, geometry,
+                              physics, rheo_kind)
     sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
     binned = cell_start[-1]
     copy_rows_by_cell(fields, order, binned, by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)

@@ -79,20 +79,34 @@ def particle_time_step(fields, i, physics, stress, cell):
 
 @njit(cache=True, parallel=True)
 def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, stress, law, geometry):
-    """Second half kick, new smoothing lengths and the next stable step, in one pass.
+    """Second half kick, new smoothing lengths, the next stable step and the particles'
+    status, in one pass.
 
-    After the kick the drift limit sees the speed the next drift starts from. The step is
-    a min-reduction (exact in any order, so independent of the thread count). With
-    ``half_dt = 0`` (set-up) the kick changes nothing.
+    After the kick the drift limit sees the speed the next drift starts from, and a
+    particle the clamp stopped is marked resting (:func:`particle_status`). Returns ``(dt,
+    fastest)``: the step, a min-reduction, and the largest speed, a max-reduction (both
+    exact in any order, so independent of the thread count). With ``half_dt = 0``
+    (set-up) the kick changes nothing and the status is left as it is.
     """
     cell = min(geometry[2], geometry[3])
     dt = np.inf
+    fastest = 0.0
     for i in prange(n):
         if status[i] != REMOVED:
             clamped_kick(fields, i, half_dt, physics, rheo_kind, rheo)
             fields[ELL, i] = smoothing_length(fields, i, law)
             dt = min(dt, particle_time_step(fields, i, physics, stress, cell))
-    return dt
+            speed = magnitude(fields[VX, i], fields[VY, i])
+            if half_dt > 0.0:
+                status[i] = particle_status(speed)
+            fastest = max(fastest, speed)
+    return dt, fastest
+
+
+@njit(cache=True, inline="always")
+def particle_status(speed):
+    """RESTING if the particle stands still (the friction clamp stopped it), else FLOWING."""
+    return RESTING if speed == 0.0 else FLOWING
 
 
 @njit(cache=True, inline="always")
@@ -133,19 +147,6 @@ def kick_and_drift(fields, status, n, dt, physics, rheo_kind, rheo):
         if status[i] != REMOVED:
             clamped_kick(fields, i, 0.5 * dt, physics, rheo_kind, rheo)
             drift(fields, i, dt, rheo_kind, rheo)
-
-
-@njit(cache=True, parallel=True)
-def update_status(fields, status, n):
-    """Mark particles with zero velocity as resting; returns the largest speed left."""
-    fastest = 0.0
-    for i in prange(n):
-        if status[i] == REMOVED:
-            continue
-        speed = magnitude(fields[VX, i], fields[VY, i])
-        status[i] = RESTING if speed == 0.0 else FLOWING
-        fastest = max(fastest, speed)
-    return fastest
 
 
 @njit(cache=True)
@@ -195,11 +196,10 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
             fields, by_cell, status, n, cell_of, order, source, mirror, count, start,
             partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics,
             law, rheo_kind, rheo, stress)
-        dt = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo, stress, law,
-                         geometry)
+        dt, fastest = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo,
+                                  stress, law, geometry)
         t += step
         steps += 1
-        fastest = update_status(fields, status, n)
         observe(fields, status, n, kind, geometry, t, physics[THRESHOLD], acc_volume,
                 acc_momentum, acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched)
         if stop_at_rest and fastest <= physics[REST_SPEED]:

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles import CELL, CGNORM, CINVS, CWNORM, REMOVED, X, Y
+from ..particles import CCHANGES, CELL, CGNORM, CINVS, CWNORM, REMOVED, X, Y
 from .kernels import kernel_constants
 
 COLUMNS_PER_CELL_HEIGHT = 4
@@ -125,6 +125,30 @@ def copy_rows_by_cell(fields, order, m, by_cell, rows, targets):
             if targets[r] == CELL:
                 by_cell[CINVS, k], by_cell[CWNORM, k], by_cell[CGNORM, k] = kernel_constants(
                     value)
+
+
+@njit(cache=True, inline="always")
+def count_length_changes(by_cell, m):
+    """Row ``CCHANGES`` of the ``m`` binned particles: how many times the smoothing length
+    changes along the cell order up to each one, so that a run ``[a, b)`` shares one
+    length exactly when the counts at ``a`` and ``b - 1`` are equal (an O(1) test; most
+    runs in a flow's bulk do, its smoothing lengths at their floor)."""
+    ell = by_cell[CELL]
+    changes = by_cell[CCHANGES]
+    total = 0.0
+    for k in range(m):
+        if k > 0 and ell[k] != ell[k - 1]:
+            total += 1.0
+        changes[k] = total
+
+
+@njit(cache=True, inline="always")
+def shares_smoothing_length(ell, changes, a, b, ell_i):
+    """True if every cell-ordered candidate in ``[a, b)`` has the smoothing length ``ell_i``
+    (``changes``: the row of :func:`count_length_changes`). Then the symmetrised kernel of
+    each pair is I's own, bit for bit, and the pair loops can evaluate one kernel instead
+    of two."""
+    return a == b or (changes[b - 1] == changes[a] and ell[a] == ell_i)
 
 
 @njit(cache=True)
