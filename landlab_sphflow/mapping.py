@@ -144,8 +144,9 @@ def spread_kernel(fields, i, kind, geometry, value, volume, momentum, weights):
 
 
 @njit(cache=True)
-def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum, weights):
-    """Add particle volume and volume x speed to node arrays (flat, length n_nodes).
+def map_volume(fields, status, n, kind, geometry, volume, momentum, weights):
+    """Add the volume and volume x speed of the particles not removed to node arrays (flat,
+    length n_nodes).
 
     A particle no wider than a cell goes to the four nodes around it; a wider one, in a thin
     sheet, to the nodes within its kernel footprint (second pass: keeping the two loops
@@ -159,7 +160,7 @@ def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum
     y_hi = -np.inf
     n_wide = 0
     for i in range(n):
-        if status[i] == REMOVED or (resting_only and status[i] != RESTING):
+        if status[i] == REMOVED:
             continue
         x_lo = min(x_lo, fields[X, i])
         x_hi = max(x_hi, fields[X, i])
@@ -172,8 +173,7 @@ def map_volume(fields, status, n, kind, geometry, resting_only, volume, momentum
             n_wide += 1
     if n_wide > 0:
         for i in range(n):
-            if (status[i] == REMOVED or (resting_only and status[i] != RESTING)
-                    or covers_one_cell(fields, i, geometry)):
+            if status[i] == REMOVED or covers_one_cell(fields, i, geometry):
                 continue
             speed = magnitude(fields[VX, i], fields[VY, i])
             spread_kernel(fields, i, kind, geometry, speed, volume, momentum, weights)
@@ -199,8 +199,8 @@ def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum, w
     the work follows the flow, not the raster; ``touched``
     (``[row_lo, row_hi, col_lo, col_hi]``) grows to cover every window visited.
     """
-    row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry, False,
-                                                volume, momentum, weights)
+    row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry, volume,
+                                                momentum, weights)
     grow_window(touched, row_lo, row_hi, col_lo, col_hi)
     n_cols = kind.shape[1]
     area = geometry[2] * geometry[3]
@@ -242,11 +242,16 @@ def window_depth_and_speed(fields, status, n, kind, geometry, reached, volume, m
     ``reached`` (``[row_lo, row_hi, col_lo, col_hi]``) is grown first to cover the nodes the
     particles reach now; ``whole`` maps over the whole grid instead. ``volume`` and
     ``momentum`` are flat scratch arrays, zero on entry and left zero (``weights``: see
-    :func:`spread_kernel`). Returns ``(rows, cols, depth, speed)`` with ``rows`` and
-    ``cols`` the window's slices.
+    :func:`spread_kernel`). ``resting_only`` maps the resting particles alone (the others
+    are marked removed in a copy of ``status``: one compiled mapping serves both). Returns
+    ``(rows, cols, depth, speed)`` with ``rows`` and ``cols`` the window's slices.
     """
-    grow_window(reached, *map_volume(fields, status, n, kind, geometry, resting_only, volume,
-                                     momentum, weights))
+    if resting_only:
+        resting = status[:n] == RESTING
+        status = np.full(n, REMOVED, dtype=status.dtype)
+        status[resting] = RESTING
+    grow_window(reached, *map_volume(fields, status, n, kind, geometry, volume, momentum,
+                                     weights))
     rows = slice(None) if whole else slice(int(reached[0]), int(reached[1]) + 1)
     cols = slice(None) if whole else slice(int(reached[2]), int(reached[3]) + 1)
     v = volume.reshape(kind.shape)[rows, cols]

@@ -28,7 +28,7 @@ def node_of(geometry, n_rows, n_cols, x, y):
     return row, col
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _wall_face(kind, geometry, row, col, d_row, d_col, reach, position):
     """Coordinate of the nearest wall face from node (row, col) along (d_row, d_col).
 
@@ -80,7 +80,7 @@ def _image(position, face, gap):
     return image
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_ghost(fields, status, source, mirror, slot, i, x, y, flags):
     fields[X, slot] = x
     fields[Y, slot] = y

@@ -44,6 +44,8 @@ POSITION_ROWS = np.array([X, Y, VOL, ELL])
 POSITION_ROWS_BY_CELL = np.array([CX, CY, CVOL, CELL])
 FLOW_ROWS = np.array([VX, VY, CS, PF, H])
 FLOW_ROWS_BY_CELL = np.array([CVX, CVY, CCS, CPF, CH])
+GHOST_FLOW_ROWS = np.array([H, PF, CS])
+"""Rows a ghost copies from its source once the depths and terrain terms are known."""
 STRESS_ROWS = np.array([SXX, SXY, SYY])
 STRESS_ROWS_BY_CELL = np.array([CSXX, CSXY, CSYY])
 BINGHAM_RATE_FLOOR_FACTOR = 1.0
@@ -335,13 +337,13 @@ def evaluate_rates(fields, by_cell, status, n, cell_of, order, source, mirror, c
         reverse_start, reverse)
     reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surfaces, geometry,
                               physics, rheo_kind)
-    sync_ghosts(fields, n, n_total, source, mirror, (H, PF, CS))
+    sync_ghosts(fields, n, n_total, source, mirror, GHOST_FLOW_ROWS)
     binned = cell_start[-1]
     copy_rows_by_cell(fields, order, binned, by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
     if stress is not None:
         velocity_gradient(n, fields, by_cell, status, cell_start, grid, reverse_start, reverse)
         bingham_stresses(fields, status, n, stress)
-        sync_ghosts(fields, n, n_total, source, mirror, (SXX, SXY, SYY))
+        sync_ghosts(fields, n, n_total, source, mirror, STRESS_ROWS)
         copy_rows_by_cell(fields, order, binned, by_cell, STRESS_ROWS, STRESS_ROWS_BY_CELL)
     pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, stress,
                 physics[RHO])
