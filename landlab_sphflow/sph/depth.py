@@ -52,7 +52,7 @@ def uniform_depth_run(x, y, volume, x_i, y_i, inv_support_i, w_norm_i, reach2):
     return acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
 def list_one_sided_run(x, y, ell, order, a, b, x_i, y_i, reach2, n_real, partners, slot,
                        last):
     """List the one-sided partners of I among the cell-ordered candidates ``[a, b)``:
@@ -62,7 +62,9 @@ def list_one_sided_run(x, y, ell, order, a, b, x_i, y_i, reach2, n_real, partner
 
     Branch-free: every candidate is written to the next free slot, which only the
     partners then keep (a branch on a condition true for some of the candidates is
-    mispredicted often).
+    mispredicted often). Not inlined: the depth pass and the relisting share one compiled
+    copy (its call costs little next to a run, and only runs with one-sided partners make
+    it).
     """
     found = 0
     real = 0
@@ -107,8 +109,8 @@ def relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots, st
             first = row * int(grid[3])
             listed, _ = list_one_sided_run(
                 cx, cy, cell, order, cell_start[first + col_lo], cell_start[first + col_hi + 1],
-                fields[X, i], fields[Y, i], reach * reach, 0, partners, tail + found,
-                tail + count[i])
+                fields[X, i], fields[Y, i], reach * reach, n_total, partners, tail + found,
+                tail + count[i])  # (the count of real partners is not needed here)
             found += listed
         tail += count[i] + 1  # its entries and a scratch slot
     return partners
