@@ -29,7 +29,7 @@ def cold_run(tree):
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=tree)
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
-        out = subprocess.run([sys.executable, "-c", WHICH + CHILD], env=env,
+        out = subprocess.run([sys.executable, "-c", WHICH + CHILD], env=env, cwd=cache,
                              capture_output=True, text=True, check=True)
         wall = time.perf_counter() - start
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
