@@ -146,7 +146,14 @@ def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, 
                    syy, fields, i, reach2, stress, rho):
     """Pair accelerations of particle i and its largest signal speed (in ticks, see
     :func:`~landlab_sphflow.sph.simd.signal_ticks`) over one run of cell-ordered candidates
-    within its support (branch-free, so in SIMD lanes)."""
+    within its support (branch-free, so in SIMD lanes).
+
+    ``ell, inv_support, gradient_norm`` None: every candidate of the run shares the
+    smoothing length of I (see :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`),
+    so each pair's kernel is I's own: its constants are not read, and the symmetrised
+    gradient needs one kernel (the same values, bit for bit; the branch is pruned at compile
+    time, so this is a second loop).
+    """
     x_i = fields[X, i]
     y_i = fields[Y, i]
     vx_i = fields[VX, i]
@@ -161,46 +168,18 @@ def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, 
     ay = 0.0
     signal = 0
     for k in range(len(x)):
+        if ell is None:
+            ell_k = ell_i
+            kernel_k = (inv_support_i, gradient_norm_i)
+        else:
+            ell_k = ell[k]
+            kernel_k = (inv_support[k], gradient_norm[k])
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         px, py, pair_signal = pair_acceleration(
-            dx, dy, r2, (inv_support_i, gradient_norm_i), (inv_support[k], gradient_norm[k]),
-            ell_i, ell[k], vx_i - vx[k], vy_i - vy[k],
-            c_i, c[k], p_i, p[k], h_i, h[k], vol[k], s_i, (sxx[k], sxy[k], syy[k]), stress,
-            rho)
+            dx, dy, r2, (inv_support_i, gradient_norm_i), kernel_k, ell_i, ell_k,
+            vx_i - vx[k], vy_i - vy[k], c_i, c[k], p_i, p[k], h_i, h[k], vol[k], s_i,
+            (sxx[k], sxy[k], syy[k]), stress, rho)
         inside = 1.0 if r2 < reach2 else 0.0  # a factor: a select would need nsz to vectorise
-        ax += inside * px
-        ay += inside * py
-        ticks = signal_ticks(inside * pair_signal)
-        signal = ticks if ticks > signal else signal
-    return ax, ay, signal
-
-
-@njit(cache=True, inline="always")
-def uniform_forces_run(x, y, vx, vy, c, p, h, vol, sxx, sxy, syy, fields, i, reach2, stress,
-                       rho):
-    """:func:`own_forces_run` for a run whose candidates in the window all share the
-    smoothing length of I: each pair's kernel is I's own, so its constants are not read
-    and the symmetrised gradient needs one kernel (the same values, bit for bit)."""
-    x_i = fields[X, i]
-    y_i = fields[Y, i]
-    vx_i = fields[VX, i]
-    vy_i = fields[VY, i]
-    ell_i = fields[ELL, i]
-    inv_support_i, _, gradient_norm_i = kernel_constants(ell_i)
-    kernel_i = (inv_support_i, gradient_norm_i)
-    c_i = fields[CS, i]
-    p_i = fields[PF, i]
-    h_i = fields[H, i]
-    s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
-    ax = 0.0
-    ay = 0.0
-    signal = 0
-    for k in range(len(x)):
-        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
-        px, py, pair_signal = pair_acceleration(
-            dx, dy, r2, kernel_i, kernel_i, ell_i, ell_i, vx_i - vx[k], vy_i - vy[k], c_i,
-            c[k], p_i, p[k], h_i, h[k], vol[k], s_i, (sxx[k], sxy[k], syy[k]), stress, rho)
-        inside = 1.0 if r2 < reach2 else 0.0
         ax += inside * px
         ay += inside * py
         ticks = signal_ticks(inside * pair_signal)
@@ -240,10 +219,10 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
                                   FORCE_BLOCK)
             if shares_smoothing_length(cell, changes, a, b, fields[ELL, i]):
-                px, py, run_signal = uniform_forces_run(
-                    cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], ccs[lo:hi], cpf[lo:hi],
-                    ch[lo:hi], cvol[lo:hi], csxx[lo:hi], csxy[lo:hi], csyy[lo:hi], fields, i,
-                    reach * reach, stress, rho)
+                px, py, run_signal = own_forces_run(
+                    cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], None, None, None,
+                    ccs[lo:hi], cpf[lo:hi], ch[lo:hi], cvol[lo:hi], csxx[lo:hi], csxy[lo:hi],
+                    csyy[lo:hi], fields, i, reach * reach, stress, rho)
             else:
                 px, py, run_signal = own_forces_run(
                     cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cell[lo:hi], cinvs[lo:hi],
