@@ -6,7 +6,9 @@ of candidates per iteration of its SIMD code (vector width times interleave) and
 remainder of each run to scalar code, which costs several times as much per candidate.
 This script times each run function alone on random data (one thread, warm caches) for
 run lengths 1 to 40 and prints ns per run and per candidate: the steps down in the cost
-per candidate sit at the block sizes (``simd.DEPTH_BLOCK``, ``simd.FORCE_BLOCK``).
+per candidate sit at the block sizes (``simd.DEPTH_BLOCK``, ``simd.FORCE_BLOCK``). The
+last column is the depth loop of a run whose candidates share I's smoothing length (one
+kernel, see ``depth.uniform_depth_run``).
 
     python benchmarks/run_length.py
 """
@@ -18,7 +20,7 @@ from numba import njit
 
 from landlab_sphflow.particles import N_FIELDS
 from landlab_sphflow.sph.evaluation import own_forces_run
-from landlab_sphflow.sph.depth import own_depth_run
+from landlab_sphflow.sph.depth import own_depth_run, uniform_depth_run
 from landlab_sphflow.sph.rates import own_velocity_gradient_run
 from landlab_sphflow.sph.simd import (
     DEPTH_BLOCK, FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH,
@@ -40,6 +42,8 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
                                              b_row[a:b], a_row[a:b], 0.5, 0.5, 0.5, 0.3,
                                              0.25)
                 acc += h + one_sided
+            elif kind == 3:
+                acc += uniform_depth_run(x[a:b], y[a:b], a_row[a:b], 0.5, 0.5, 0.5, 0.3, 0.25)
             elif kind == 1:
                 g = own_velocity_gradient_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
                                               a_row[a:b], b_row[a:b], b_row[a:b], a_row[a:b],
@@ -62,14 +66,14 @@ def main():
     x, y, a_row = rng.random(n), rng.random(n), rng.random(n)
     b_row = 1.0 + rng.random(n)
     fields = np.full((N_FIELDS, 4), 0.5)
-    names = ("depth", "velocity gradient", "forces")
+    names = ("depth", "velocity gradient", "forces", "depth, one kernel")
     print(f"ns per run (per candidate); blocks: depth and velocity gradient {DEPTH_BLOCK}, "
           f"forces {FORCE_BLOCK}")
     print(f"{'run':>4} " + " ".join(f"{name:>22}" for name in names))
     for run in range(1, 41):
         calls = len(range(0, n - run, STRIDE)) * REPEATS
         cells = []
-        for kind in range(3):
+        for kind in range(4):
             time_runs(kind, x, y, a_row, b_row, fields, run, 1)
             start = time.perf_counter()
             time_runs(kind, x, y, a_row, b_row, fields, run, REPEATS)
