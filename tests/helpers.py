@@ -1,9 +1,12 @@
-"""Set-ups shared by the physics tests: walled channels and SPH profiles along them."""
+"""Set-ups shared by the tests: walled channels and SPH profiles along them; which loops a
+pair pass takes."""
 import numpy as np
 from landlab import RasterModelGrid
 from numba import njit
 
-from landlab_sphflow.sph.kernels import kernel_w
+from landlab_sphflow.particles import CCHANGES, CELL, ELL, X, Y
+from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
+from landlab_sphflow.sph.neighbours import search_window, shares_smoothing_length
 
 
 def channel_grid(x_min, x_max, width, spacing, left="wall", right="open", elevation=None):
@@ -65,3 +68,23 @@ def front_position(x, depth, threshold):
     """Largest x where depth exceeds threshold."""
     above = np.flatnonzero(depth > threshold)
     return float(x[above[-1]]) if above.size else float("nan")
+
+
+def run_kinds(s, grid, cell_start, n):
+    """How many of the particles' runs (rows of their search windows) share the particle's
+    smoothing length (the one-kernel loops) and how many do not."""
+    shared = 0
+    other = 0
+    cols = int(grid[3])
+    cell, changes = s.by_cell[CELL], s.by_cell[CCHANGES]
+    for i in range(n):
+        row_lo, row_hi, col_lo, col_hi = search_window(s.fields[X, i], s.fields[Y, i],
+                                                       SUPPORT * s.fields[ELL, i], grid)
+        for row in range(row_lo, row_hi + 1):
+            a = cell_start[row * cols + col_lo]
+            b = cell_start[row * cols + col_hi + 1]
+            if shares_smoothing_length(cell, changes, a, b, s.fields[ELL, i]):
+                shared += 1
+            else:
+                other += 1
+    return shared, other

@@ -5,12 +5,18 @@ import pytest
 from landlab import RasterModelGrid
 
 from landlab_sphflow import Frictional, SPHRunout
-from landlab_sphflow.particles import ELL, H, REMOVED, VOL, X, Y, ParticleState
+from landlab_sphflow.particles import (
+    CCHANGES, CELL, ELL, H, N_CELL_ROWS, REMOVED, VOL, X, Y, ParticleState,
+)
 from landlab_sphflow.sph.boundaries import make_ghosts
 from landlab_sphflow.sph.depth import reverse_depth
 from landlab_sphflow.sph.evaluation import evaluate_rates, find_pairs_and_depth
 from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
-from landlab_sphflow.sph.neighbours import MAX_CELLS_PER_PARTICLE, bin_particles
+from landlab_sphflow.sph.neighbours import (
+    MAX_CELLS_PER_PARTICLE, bin_particles, count_length_changes, shares_smoothing_length,
+)
+
+from .helpers import run_kinds
 
 
 def brute_force(x, y, ell, volume):
@@ -37,6 +43,20 @@ def check_lists(s, i, one_sided, reverse):
     assert set(turned) == reverse, f"particle {i}: reverse partners differ"
 
 
+def test_length_changes_tell_which_runs_share_a_smoothing_length():
+    ell = np.array([1.0, 1.0, 2.0, 2.0, 2.0, 1.0, 1.0])
+    by_cell = np.zeros((N_CELL_ROWS, len(ell)))
+    by_cell[CELL] = ell
+    count_length_changes(by_cell, len(ell))
+    assert list(by_cell[CCHANGES]) == [0, 0, 1, 1, 1, 2, 2]
+    cell, changes = by_cell[CELL], by_cell[CCHANGES]
+    for a, b, ell_i, expected in [(0, 2, 1.0, True), (1, 3, 1.0, False), (2, 5, 2.0, True),
+                                  (2, 5, 1.0, False), (4, 6, 2.0, False), (5, 7, 1.0, True),
+                                  (3, 3, 5.0, True)]:  # an empty run shares any length
+        assert shares_smoothing_length(cell, changes, a, b, ell_i) == expected, (a, b, ell_i)
+        assert expected == bool(np.all(ell[a:b] == ell_i))
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_one_sided_and_reverse_lists_and_depths_match_brute_force(seed):
     rng = np.random.default_rng(seed)
@@ -49,9 +69,11 @@ def test_one_sided_and_reverse_lists_and_depths_match_brute_force(seed):
     ell[wide] = rng.uniform(1.0, 6.0, wide.sum())  # thin-sheet particles: wide supports
     s = ParticleState(x, y, volume, ell)
     s.partners = s.partners[:10]  # too few slots: the lists must grow
-    _, _, s.partners, s.reverse = find_pairs_and_depth(
+    grid, cell_start, s.partners, s.reverse = find_pairs_and_depth(
         s.fields, s.by_cell, s.status, n, n, s.cell_of, s.order, s.ghost_source,
         s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse)
+    shared, other = run_kinds(s, grid, cell_start, n)
+    assert shared > 0 and other > 0, "one of the two depth loops went untested"
     assert len(s.partners) > 10, "the one-sided lists did not grow"
     assert s.reverse_start[n] > 0, "no one-sided pair: the reverse lists went untested"
     for i in range(n):  # the reverse partners' share, as the engine's next pass adds it

@@ -15,6 +15,8 @@ from landlab_sphflow.sph.neighbours import copy_rows_by_cell
 from landlab_sphflow.sph.rates import ARTIFICIAL_VISCOSITY
 from landlab_sphflow.sph.simd import SIGNAL_TICK
 
+from .helpers import run_kinds
+
 SIGMA = 7.0 / (4.0 * math.pi)
 
 
@@ -62,6 +64,8 @@ def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
         f, s.by_cell, s.status, n, n, s.cell_of, s.order, s.ghost_source, s.pair_count,
         s.pair_start, s.partners, s.reverse_start, s.reverse)
     assert s.reverse_start[n] > 0, "no reverse partner: the reverse part went untested"
+    shared, other = run_kinds(s, grid, cell_start, n)
+    assert shared > 0 and other > 0, "one of the two force loops went untested"
     f[VX, :n] = rng.normal(0.0, 3.0, n)  # approaching and receding pairs
     f[VY, :n] = rng.normal(0.0, 3.0, n)
     f[CS, :n] = rng.uniform(1.0, 4.0, n)
