@@ -165,45 +165,50 @@ def partner_capacity(count, start, n, n_total, source):
     return start[n_total]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def reverse_partners(n, n_total, start, count, partners, reverse_start, reverse, one_sided):
     """For each real particle, the partners whose support alone covers it.
 
-    Turns the one-sided lists round by a counting sort: particle j's reverse partners are
+    Turns the one-sided lists round: particle j's reverse partners are
     ``reverse[reverse_start[j]:reverse_start[j + 1]]``, in ascending order.
-    ``one_sided[i]`` is the number of list i's entries on a real particle (the search
-    counts them): lists without any are skipped. Serial, in a fixed order, so the result
-    does not depend on the threads (a parallel gather of the entries before the sort cost
-    more than it saved). Returns the ``reverse`` array, a larger new one if it had too few
-    slots.
+    ``one_sided[i]`` holds the number of list i's entries on a real particle (the search
+    counts them) and is overwritten. The lists that have some are read in parallel and
+    those entries gathered behind the reverse lists' slots, then sorted by partner,
+    serially, so the result does not depend on the threads. Returns the ``reverse`` array,
+    a larger new one if it had too few slots.
     """
     total = 0
-    for i in range(n_total):
-        total += one_sided[i]
+    for i in range(n_total):  # one_sided[i] becomes where list i's entries go
+        found = one_sided[i]
+        one_sided[i] = total
+        total += found
     if total > np.iinfo(np.int32).max:
         raise OverflowError("reverse_partners: more one-sided pairs than int32 offsets hold")
-    if total > len(reverse):
-        reverse = np.empty(total + total // 4 + 16, dtype=np.int32)
-    for j in range(n + 1):
-        reverse_start[j] = 0
-    for i in range(n_total):
-        if one_sided[i] == 0:
+    if 2 * total > len(reverse):
+        reverse = np.empty(2 * total + total // 2 + 16, dtype=np.int32)
+    for i in prange(n_total):
+        m = total + one_sided[i]
+        end = total + (one_sided[i + 1] if i + 1 < n_total else total)
+        if m == end:
             continue
         for k in range(start[i], start[i] + count[i]):
-            if partners[k] < n:
-                reverse_start[partners[k]] += 1
+            j = partners[k]
+            if j < n:
+                reverse[m] = j
+                m += 1
+    reverse_start[: n + 1] = 0
+    for m in range(total, 2 * total):
+        reverse_start[reverse[m]] += 1
     for j in range(1, n):
         reverse_start[j] += reverse_start[j - 1]
     reverse_start[n] = total
     # filled backwards, each count running down to its list's first slot
     for i in range(n_total - 1, -1, -1):
-        if one_sided[i] == 0:
-            continue
-        for k in range(start[i] + count[i] - 1, start[i] - 1, -1):
-            j = partners[k]
-            if j < n:
-                reverse_start[j] -= 1
-                reverse[reverse_start[j]] = i
+        end = one_sided[i + 1] if i + 1 < n_total else total
+        for m in range(total + end - 1, total + one_sided[i] - 1, -1):
+            j = reverse[m]
+            reverse_start[j] -= 1
+            reverse[reverse_start[j]] = i
     return reverse
 
 
