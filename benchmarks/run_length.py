@@ -8,7 +8,7 @@ This script times each run function alone on random data (one thread, warm cache
 run lengths 1 to 40 and prints ns per run and per candidate: the steps down in the cost
 per candidate sit at the block sizes (``simd.DEPTH_BLOCK``, ``simd.FORCE_BLOCK``). The
 last column is the depth loop of a run whose candidates share I's smoothing length (one
-kernel, see ``depth.uniform_depth_run``).
+kernel: ``depth.own_depth_run`` without the candidates' kernel rows).
 
     python benchmarks/run_length.py
 """
@@ -20,7 +20,7 @@ from numba import njit
 
 from landlab_sphflow.particles import N_FIELDS
 from landlab_sphflow.sph.evaluation import own_forces_run
-from landlab_sphflow.sph.depth import own_depth_run, uniform_depth_run
+from landlab_sphflow.sph.depth import own_depth_run
 from landlab_sphflow.sph.rates import own_velocity_gradient_run
 from landlab_sphflow.sph.simd import (
     DEPTH_BLOCK, FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH,
@@ -43,7 +43,9 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
                                              0.25)
                 acc += h + one_sided
             elif kind == 3:
-                acc += uniform_depth_run(x[a:b], y[a:b], a_row[a:b], 0.5, 0.5, 0.5, 0.3, 0.25)
+                h, _ = own_depth_run(x[a:b], y[a:b], a_row[a:b], None, None, None, 0.5, 0.5,
+                                     0.5, 0.3, 0.25)
+                acc += h
             elif kind == 1:
                 g = own_velocity_gradient_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
                                               a_row[a:b], b_row[a:b], b_row[a:b], a_row[a:b],

@@ -25,31 +25,27 @@ def own_depth_run(x, y, volume, ell, inv_support, w_norm, x_i, y_i, inv_support_
                   reach2):
     """Over one contiguous run of cell-ordered candidates: sum V_J W_IJ of those within
     the support of I (``reach2`` its radius squared), and how many of them are one-sided
-    (beyond their own support). Branch-free, so it runs in SIMD lanes."""
+    (beyond their own support). Branch-free, so it runs in SIMD lanes.
+
+    ``ell, inv_support, w_norm`` None: every candidate of the run shares the smoothing
+    length of I (see :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`), so
+    W_IJ = W(r, l_I), bit for bit, and none is one-sided: one kernel a candidate and half
+    the rows read (the branch is pruned at compile time, so this is a second loop).
+    """
     acc = 0.0
     one_sided = 0
     for k in range(len(x)):
-        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
-        inside = r2 < reach2
-        w = volume[k] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i, inv_support[k],
-                                    w_norm[k])
-        acc += w if inside else 0.0
-        reach_j = SUPPORT * ell[k]
-        one_sided += 1 if inside & (r2 >= reach_j * reach_j) else 0
-    return acc, one_sided
-
-
-@njit(cache=True, inline="always")
-def uniform_depth_run(x, y, volume, x_i, y_i, inv_support_i, w_norm_i, reach2):
-    """:func:`own_depth_run` for a run whose candidates in the window all share the smoothing
-    length of I: then W_IJ = W(r, l_I), bit for bit, and none is one-sided (a third of the
-    operations a candidate, and half the rows read)."""
-    acc = 0.0
-    for k in range(len(x)):
         _, _, r2 = separation(x_i, y_i, x[k], y[k])
-        w = volume[k] * kernel_w_from(math.sqrt(r2), inv_support_i, w_norm_i)
-        acc += w if r2 < reach2 else 0.0
-    return acc
+        inside = r2 < reach2
+        if ell is None:
+            w = volume[k] * kernel_w_from(math.sqrt(r2), inv_support_i, w_norm_i)
+        else:
+            w = volume[k] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i,
+                                        inv_support[k], w_norm[k])
+            reach_k = SUPPORT * ell[k]
+            one_sided += 1 if inside & (r2 >= reach_k * reach_k) else 0
+        acc += w if inside else 0.0
+    return acc, one_sided
 
 
 @njit(cache=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
@@ -159,8 +155,9 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
                                   DEPTH_BLOCK)
             if shares_smoothing_length(cell, changes, a, b, cell[m]):
-                acc += uniform_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], x_i, y_i,
-                                         inv_support_i, w_norm_i, reach2)
+                run, _ = own_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], None, None, None,
+                                       x_i, y_i, inv_support_i, w_norm_i, reach2)
+                acc += run
                 continue
             run, n_one_sided = own_depth_run(
                 cx[lo:hi], cy[lo:hi], cvol[lo:hi], cell[lo:hi], cinvs[lo:hi], cwnorm[lo:hi],
