@@ -33,6 +33,7 @@ _KEYWORDS = (
     "max_duration",
     "depth_threshold",
     "rest_speed",
+    "stop_kinetic_fraction",
     "progress",
     "entrainment_coefficient",
     "erodible_depth",
@@ -82,6 +83,12 @@ class SPHRunout(Component):
         then put at rest. Masses below their yield state stop exactly (speed 0) without
         it; it ends the slow creep of deposits near their critical state (a Bingham slump
         approaches eq. 52's profile only asymptotically).
+    stop_kinetic_fraction : float, optional
+        A whole-event run also ends once the kinetic energy of the mass (along the surface)
+        has fallen to this fraction of its peak over the event (AvaFrame's kinetic-energy
+        stopping criterion; 0 turns it off). It ends events whose last stragglers keep
+        sliding on slopes steeper than their friction angle; the mass is then put at rest
+        where it is.
     progress : bool, optional
         Show a progress bar (simulated time) during whole-event runs.
     entrainment_coefficient : float, optional
@@ -170,6 +177,7 @@ class SPHRunout(Component):
         max_duration=600.0,
         depth_threshold=0.05,
         rest_speed=1e-3,
+        stop_kinetic_fraction=0.01,
         progress=False,
         entrainment_coefficient=0.0,
         erodible_depth=None,
@@ -205,6 +213,12 @@ class SPHRunout(Component):
         self._max_duration = positive("max_duration", max_duration)
         depth_threshold = positive("depth_threshold", depth_threshold)
         rest_speed = positive("rest_speed", rest_speed, allow_zero=True)
+        stop_kinetic_fraction = positive("stop_kinetic_fraction", stop_kinetic_fraction,
+                                         allow_zero=True)
+        if stop_kinetic_fraction >= 1.0:
+            raise ValueError(
+                f"stop_kinetic_fraction must be < 1, got {stop_kinetic_fraction!r}"
+            )
         self._progress = bool(progress)
         coefficient = positive("entrainment_coefficient", entrainment_coefficient,
                                 allow_zero=True)
@@ -253,6 +267,7 @@ class SPHRunout(Component):
         particle_saturation = None if node_saturation is None else node_saturation[seeded_at]
         self._sim = Simulation(terrain, x, y, volume, spacing, rheology, density,
                                fluid_density, depth_threshold, rest_speed,
+                               stop_kinetic_fraction=stop_kinetic_fraction,
                                saturation=particle_saturation,
                                entrainment_coefficient=coefficient,
                                erodible_volume=erodible)

@@ -3,12 +3,17 @@ is built from, and the writing of the outputs over the nodes the flow has reache
 
 OUTPUTS = {
     "runout__flow_depth": ("m", "Vertical thickness of the flowing mass now"),
-    "runout__flow_speed": ("m/s", "Depth-averaged speed of the flowing mass now"),
+    "runout__flow_speed": (
+        "m/s", "Depth-averaged speed of the flowing mass now, along the terrain surface"),
     "runout__peak_flow_depth": ("m", "Largest flow depth reached during the event"),
-    "runout__peak_velocity": ("m/s", "Largest depth-averaged speed while the node was reached"),
+    "runout__peak_velocity": (
+        "m/s",
+        "Largest depth-averaged speed along the terrain surface while the node was reached",
+    ),
     "runout__peak_momentum_flux": (
         "m**3/s**2",
-        "Largest flow depth times speed squared while the node was reached",
+        "Largest vertical flow depth times the squared speed along the surface while the node "
+        "was reached",
     ),
     "runout__arrival_time": (
         "s",

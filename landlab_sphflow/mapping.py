@@ -6,7 +6,7 @@ volume. The footprint follows the area a particle covers, sqrt(V/h) (its spacing
 particle no wider than a cell goes to the four nodes around it (bilinear weights); a wider
 one, in a thin sheet whose particles lie further apart than the nodes, to the nodes within
 its kernel (up to four cells), so the field stays continuous. Speed at a node is the
-volume-weighted mean particle speed. Only the window of nodes around the particles is
+volume-weighted mean particle speed along the basal surface. Only the window of nodes around the particles is
 visited, so the cost follows the flow, not the raster.
 The scatter is serial: the result does not depend on threads.
 """
@@ -15,9 +15,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y
+from .particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y, ZX, ZY
 from .seeding import SMOOTHING_RATIO
 from .sph.kernels import SUPPORT, kernel_constants, kernel_w_from
+from .sph.rates import surface_speed
 from .sph.simd import magnitude
 from .terrain import WALL
 
@@ -167,7 +168,7 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum, weights):
         y_lo = min(y_lo, fields[Y, i])
         y_hi = max(y_hi, fields[Y, i])
         if covers_one_cell(fields, i, geometry):
-            speed = magnitude(fields[VX, i], fields[VY, i])
+            speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
             spread_bilinear(fields, i, kind, geometry, speed, volume, momentum)
         else:
             n_wide += 1
@@ -175,7 +176,7 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum, weights):
         for i in range(n):
             if status[i] == REMOVED or covers_one_cell(fields, i, geometry):
                 continue
-            speed = magnitude(fields[VX, i], fields[VY, i])
+            speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
             spread_kernel(fields, i, kind, geometry, speed, volume, momentum, weights)
     if x_lo > x_hi:
         return 0, -1, 0, -1

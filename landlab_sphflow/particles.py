@@ -19,7 +19,19 @@ HWREL = 24
 hydrology fields at its source node)."""
 PID = 25
 """Row holding each particle's index at seeding: the engine reorders columns by cell."""
-N_FIELDS = 26
+ZS, ZX, ZY = 26, 27, 28
+"""Rows of the basal surface's elevation Z and gradient (Z_x, Z_y) at each particle, sampled
+at the last rate evaluation: the particle's vertical velocity along the surface is
+Z_x v_x + Z_y v_y."""
+ENERGY = 29
+"""Row of each particle's specific mechanical energy budget g Z + |v_3D|**2 / 2 (m**2/s**2),
+changed only by the work of the pair forces and of the basal resistance
+(see :func:`~landlab_sphflow.sph.integrator.energy_consistent_speed`)."""
+PAIR_WORK, BASAL_WORK = 30, 31
+"""Rows of the work per unit mass (m**2/s**2) done on each particle since its release by the
+pair forces (pressure, artificial viscosity, Bingham stresses) and by the basal resistance
+(never positive): the two terms that change ``ENERGY``."""
+N_FIELDS = 32
 
 (CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CPF, CH, CSXX, CSXY,
  CSYY, CCHANGES) = range(16)
@@ -117,6 +129,17 @@ class ParticleState:
             "flow_depth": (f[H], "m", "vertical flow thickness by SPH summation"),
             "vx": (f[VX], "m/s", "depth-averaged velocity, x"),
             "vy": (f[VY], "m/s", "depth-averaged velocity, y"),
+            "vz": (f[ZX] * f[VX] + f[ZY] * f[VY], "m/s",
+                   "vertical velocity along the basal surface"),
+            "speed": (np.sqrt(f[VX] ** 2 + f[VY] ** 2 + (f[ZX] * f[VX] + f[ZY] * f[VY]) ** 2),
+                      "m/s", "depth-averaged speed along the basal surface"),
+            "elevation": (f[ZS], "m", "elevation of the basal surface under the particle"),
+            "energy": (f[ENERGY], "m**2/s**2",
+                       "specific mechanical energy budget g Z + speed**2 / 2"),
+            "pair_work": (f[PAIR_WORK], "m**2/s**2",
+                          "work per unit mass of the pair forces since release"),
+            "basal_work": (f[BASAL_WORK], "m**2/s**2",
+                           "work per unit mass of the basal resistance since release"),
             "volume": (f[VOL], "m**3", "particle volume"),
             "basal_pore_pressure": (f[P1], "Pa", "basal excess pore pressure P1"),
             "saturated_fraction": (f[HWREL], "1", "saturated basal layer over depth, h_w / h"),

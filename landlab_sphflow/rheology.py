@@ -1,8 +1,10 @@
 """Rheologies: parameter dataclasses that validate themselves, and their basal stresses.
 
 Each law gives the basal resistance as a deceleration magnitude ``tau_b / (rho h)`` (m/s**2)
-acting against the velocity; the integrator applies it with the friction clamp, so it can
-stop a particle but never reverse it. Units are SI throughout.
+acting against the velocity, as the infinite landslide defines it (speed along the surface,
+slope-normal depth); the integrator applies it over each half kick
+(:func:`resisted_speed`), so it can stop a particle but never reverse it. Units are SI
+throughout.
 """
 import math
 from dataclasses import dataclass
@@ -176,10 +178,20 @@ def frictional_resistance(params, h, g_n, p1, hw_rel, rho, rho_w):
     """Frictional basal resistance (eqs. 31-34) over rho h.
 
     tau_b = tan(phi_b) max(sigma'_b, 0) with sigma'_b = rho g_n h - rho_w g_n h_w - P1 and
-    h_w = hw_rel h the particle's saturated basal layer.
+    h_w = hw_rel h the particle's saturated basal layer. rho g_n h is the normal stress on
+    the bed: g_n h = g cos(theta) h_n on a plane.
     """
     sigma_eff = g_n * h * (rho - rho_w * hw_rel) - p1
     return params[0] * max(sigma_eff, 0.0) / (rho * h)
+
+
+@njit(cache=True, inline="always")
+def smallest_cubic_root(p, q):
+    """The root in (0, 1] of eta**3 - p eta + q = 0 for p >= 3, 0 < q <= p - 1 (three real
+    roots; trigonometric form). ``p = 3 + a, q = 2`` is P3 of eq. (21)."""
+    arg = -0.5 * q * (3.0 / p) ** 1.5
+    theta = math.acos(min(max(arg, -1.0), 1.0)) / 3.0
+    return 2.0 * math.sqrt(p / 3.0) * math.cos(theta - 2.0 * math.pi / 3.0)
 
 
 @njit(cache=True, inline="always")
@@ -193,37 +205,71 @@ def bingham_plug_ratio(a, quadratic):
         b = 57.0 / 16.0 + a
         eta = (b - math.sqrt(b * b - 6.0 * 65.0 / 32.0)) / 3.0
         return min(eta, 1.0)
-    s = 3.0 + a
-    arg = -((3.0 / s) ** 1.5)
-    theta = math.acos(max(arg, -1.0)) / 3.0
-    return 2.0 * math.sqrt(s / 3.0) * math.cos(theta - 2.0 * math.pi / 3.0)
+    return smallest_cubic_root(3.0 + a, 2.0)
 
 
 @njit(cache=True, inline="always")
-def bingham_resistance(params, h, speed, rho):
-    """Bingham basal shear tau_B = tau_y / eta (eqs. 20-21) over rho h.
+def bingham_resisted_speed(params, speed, along, h, h_normal, dt, rho):
+    """Horizontal speed after ``dt`` of Bingham basal shear (eqs. 20-21), backward Euler.
 
-    With tau_y = 0 the law is Newtonian, tau_B = 3 mu v / h.
+    Solves s = s1 - dt tau_B(u) / (rho h), u = ``along`` s the speed along the surface,
+    tau_B = tau_y / eta and eta the plug ratio of a = 6 mu u / (h_n tau_y). Eq. (21) gives
+    a = eta**2 + 2 / eta - 3 (P2: a = (3/2 eta**2 + 65/32) / eta - 57/16), so the step is a
+    cubic (quadratic) in eta, solved in closed form. tau_y = 0: Newtonian, tau_B = 3 mu u /
+    h_n. Returns 0 where the yield stress holds the particle (eta = 1).
     """
     tau_y = params[0]
     mu = params[1]
     if tau_y <= 0.0:
-        return 3.0 * mu * speed / (rho * h * h)
-    eta = bingham_plug_ratio(6.0 * mu * speed / (h * tau_y), params[2] > 0.5)
-    return tau_y / (eta * rho * h)
+        return speed / (1.0 + dt * 3.0 * mu * along / (h_normal * rho * h))
+    drag = dt * tau_y / (rho * h)  # speed lost at eta = 1, the yield stress alone
+    if speed <= drag:
+        return 0.0
+    c = h_normal * tau_y / (6.0 * mu * along) if mu > 0.0 else math.inf
+    if not math.isfinite(c):  # mu = 0: tau_B = tau_y whatever the speed
+        return speed - drag
+    if params[2] > 0.5:
+        # 3/2 c eta**2 - (57/16 c + s1) eta + (65/32 c + D) = 0, smaller root
+        b = 57.0 / 16.0 * c + speed
+        disc = b * b - 6.0 * c * (65.0 / 32.0 * c + drag)
+        eta = min((b - math.sqrt(max(disc, 0.0))) / (3.0 * c), 1.0)
+        a = (1.5 * eta * eta + 65.0 / 32.0) / eta - 57.0 / 16.0
+    else:
+        # c (eta**3 - 3 eta + 2) + D - s1 eta = 0
+        eta = smallest_cubic_root(3.0 + speed / c, 2.0 + drag / c)
+        a = eta * eta + 2.0 / eta - 3.0
+    return max(a * c, 0.0)
 
 
 @njit(cache=True, inline="always")
-def voellmy_resistance(params, h, g_n, speed, g):
-    """Voellmy basal resistance (mu rho g_n h + rho g v**2 / xi) over rho h."""
-    return params[0] * g_n + g * speed * speed / (params[1] * h)
+def voellmy_resisted_speed(params, speed, along, h, g_n, dt, g):
+    """Horizontal speed after ``dt`` of Voellmy resistance, backward Euler.
+
+    tau_b / (rho h) = mu g_n + g u**2 / (xi h) with u = ``along`` s the speed along the
+    surface (the law as RAMMS and AvaFrame define it; g_n h = g cos(theta) h_n): s =
+    s1 - dt (mu g_n + beta s**2), beta = g along**2 / (xi h), the positive root.
+    """
+    c = speed - dt * params[0] * g_n
+    if c <= 0.0:
+        return 0.0
+    b = dt * g * along * along / (params[1] * h)
+    return 2.0 * c / (1.0 + math.sqrt(1.0 + 4.0 * b * c))
 
 
 @njit(cache=True, inline="always")
-def basal_resistance(kind, params, h, g_n, p1, hw_rel, speed, rho, rho_w, g):
-    """Basal resistance tau_b / (rho h) in m/s**2 of the law ``kind``."""
+def resisted_speed(kind, params, speed, along, h, h_normal, g_n, p1, hw_rel, dt, rho,
+                   rho_w, g):
+    """Horizontal speed after ``dt`` of the law ``kind``'s basal resistance from ``speed``.
+
+    The resistance tau_b / (rho h) decelerates the horizontal velocity (h vertical,
+    ``h_normal`` slope-normal, ``along`` = u / |v| the ratio of the speed along the surface
+    to the horizontal one). Speed-dependent laws are integrated backward (implicit) over
+    the step, so the terminal speed of a uniform flow does not depend on the time step;
+    the speed never changes sign: a law can stop a particle, never reverse it.
+    """
     if kind == FRICTIONAL:
-        return frictional_resistance(params, h, g_n, p1, hw_rel, rho, rho_w)
+        loss = dt * frictional_resistance(params, h, g_n, p1, hw_rel, rho, rho_w)
+        return max(speed - loss, 0.0)
     if kind == BINGHAM:
-        return bingham_resistance(params, h, speed, rho)
-    return voellmy_resistance(params, h, g_n, speed, g)
+        return bingham_resisted_speed(params, speed, along, h, h_normal, dt, rho)
+    return voellmy_resisted_speed(params, speed, along, h, g_n, dt, g)

@@ -15,6 +15,7 @@ from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
 from .sph.evaluation import evaluate_rates
 from .sph.integrator import advance, finish_step
+from .sph.kernels import lattice_self_correction
 
 GRAVITY = 9.81
 CFL_NUMBER = 0.3
@@ -26,6 +27,9 @@ direction of stretching when a flow thins in one direction only (a channel, a fr
 0.5 would only keep the neighbour count of isotropic thinning, and fronts in channels
 then lose their neighbours and lag (measured: 29 % short on the dry dam break)."""
 STEPS_PER_CALL = 100
+SELF_DEPTH_CORRECTION = lattice_self_correction(SMOOTHING_RATIO)
+"""Fraction of its own kernel weight a particle's SPH depth leaves out: the seeding
+lattice then sums to the released thickness exactly."""
 
 
 class Simulation:
@@ -46,6 +50,8 @@ class Simulation:
         Depth above which a node counts as reached (m).
     rest_speed : float
         An event ends once no particle is faster than this (m/s).
+    stop_kinetic_fraction : float
+        ... or once the mass's kinetic energy has fallen to this fraction of its peak.
     saturation : float or ndarray, optional
         Saturated fraction h_w / h of each particle (default: the rheology's ``hw_rel``).
     entrainment_coefficient : float, optional
@@ -55,7 +61,7 @@ class Simulation:
     """
 
     def __init__(self, terrain, x, y, volume, spacing, rheology, density, fluid_density,
-                 depth_threshold, rest_speed=1e-3, saturation=None,
+                 depth_threshold, rest_speed=1e-3, stop_kinetic_fraction=0.0, saturation=None,
                  entrainment_coefficient=0.0, erodible_volume=None):
         self.terrain = terrain
         self.rheology = rheology
@@ -64,11 +70,13 @@ class Simulation:
             saturation = getattr(rheology, "hw_rel", 0.0)
         self.state = ParticleState(x, y, volume, np.full(len(x), ell0), saturation)
         self.physics = np.array(
-            [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold, rest_speed],
+            [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold, rest_speed,
+             stop_kinetic_fraction],
             dtype=np.float64,
         )
         self.law = np.array(
-            [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0]
+            [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0,
+             SELF_DEPTH_CORRECTION]
         )
         self.rheo_kind, self.rheo = rheology.engine_parameters()
         # the in-plane stress passes are compiled and run only for a rheology that has one
@@ -85,6 +93,8 @@ class Simulation:
         self.peak_speed = np.zeros(n_nodes)
         self.peak_flux = np.zeros(n_nodes)
         self.arrival = np.full(n_nodes, np.nan)
+        self.kinetic = np.zeros(2)
+        """Kinetic energy of the mass, ``[peak over the event, now]`` (m**5/s**2)."""
         self.touched = np.array([0, -1, 0, -1], dtype=np.int64)
         """Window of nodes ``[row_lo, row_hi, col_lo, col_hi]`` reached so far (empty)."""
         self.time = 0.0
@@ -144,7 +154,7 @@ class Simulation:
                 self.peak_depth, self.peak_speed, self.peak_flux, self.arrival, self.touched,
                 stop_at_rest,
                 self.entrainment_coefficient,
-                self.erodible_volume, self.eroded_volume,
+                self.erodible_volume, self.eroded_volume, self.kinetic,
             )
             self.n_steps += steps
             taken += steps

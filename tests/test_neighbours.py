@@ -10,7 +10,7 @@ from landlab_sphflow.particles import (
 )
 from landlab_sphflow.sph.boundaries import make_ghosts
 from landlab_sphflow.sph.depth import reverse_depth
-from landlab_sphflow.sph.evaluation import evaluate_rates, find_pairs_and_depth
+from landlab_sphflow.sph.evaluation import SELF_DEPTH, evaluate_rates, find_pairs_and_depth
 from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
 from landlab_sphflow.sph.neighbours import (
     MAX_CELLS_PER_PARTICLE, bin_particles, count_length_changes, shares_smoothing_length,
@@ -132,4 +132,7 @@ def test_partner_lists_with_mirror_ghosts_match_brute_force():
     for k, i in enumerate(columns[columns < n]):
         check_lists(s, i, set(columns[list(one_sided[k])]), set(columns[list(reverse[k])]))
     real = columns < n
-    np.testing.assert_allclose(f[H, columns[real]], depth[real], rtol=1e-12)
+    # the engine's depth leaves out a fraction of each particle's own kernel weight
+    own_weight = np.array([kernel_w(0.0, value) for value in ell[live][real]])
+    depth = depth[real] - sim.law[SELF_DEPTH] * vol[live][real] * own_weight
+    np.testing.assert_allclose(f[H, columns[real]], depth, rtol=1e-12)

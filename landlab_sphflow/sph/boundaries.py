@@ -11,8 +11,11 @@ import math
 
 from numba import njit
 
-from ..particles import AX, AY, ELL, REMOVED, VOL, VX, VY, X, XOLD, Y, YOLD
+from ..particles import (
+    AX, AY, ELL, ENERGY, REMOVED, VOL, VX, VY, X, XOLD, Y, YOLD, ZX, ZY,
+)
 from ..terrain import HAS_WALLS, OPEN, WALL
+from .rates import kinetic_energy
 
 MIRROR_X = 1
 MIRROR_Y = 2
@@ -196,6 +199,8 @@ def apply_boundaries(fields, status, n, kind, geometry):
                 # a diagonal step into a wall corner: go back and stop
                 fields[X, i] = fields[XOLD, i]
                 fields[Y, i] = fields[YOLD, i]
+                fields[ENERGY, i] -= kinetic_energy(fields[VX, i], fields[VY, i],
+                                                    fields[ZX, i], fields[ZY, i])
                 fields[VX, i] = 0.0
                 fields[VY, i] = 0.0
                 continue

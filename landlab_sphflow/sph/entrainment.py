@@ -19,8 +19,9 @@ import math
 
 from numba import njit
 
-from ..particles import REMOVED, VOL, VX, VY, X, Y
+from ..particles import ENERGY, REMOVED, VOL, VX, VY, X, Y, ZX, ZY
 from .boundaries import node_of
+from .rates import kinetic_energy
 from .simd import magnitude
 
 
@@ -70,6 +71,9 @@ def entrain(fields, status, n, kind, geometry, dt, coefficient, erodible_volume,
         gain = entrained_volume(fields[VOL, i], coefficient, speed * dt, available)
         volume = fields[VOL, i] + gain
         scale = fields[VOL, i] / volume
+        # the entrained bed starts at rest: momentum is kept, the kinetic energy lost
+        fields[ENERGY, i] -= (1.0 - scale * scale) * kinetic_energy(
+            fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
         fields[VX, i] *= scale
         fields[VY, i] *= scale
         fields[VOL, i] = volume

@@ -14,12 +14,12 @@ from numba import njit, prange
 from ..particles import (
     AX, AY, CCHANGES, CCS, CELL, CGNORM, CH, CINVS, CPF, CS, CSXX, CSXY, CSYY, CVOL, CVX,
     CVY, CX, CY, DUDX, DUDY, DVDX, DVDY, ELL, GN, H, HWREL, MUEFF, P1, PF, REMOVED, SIGNAL,
-    SXX, SXY, SYY, VOL, VX, VY, X, Y,
+    SXX, SXY, SYY, VOL, VX, VY, X, Y, ZS, ZX, ZY,
 )
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import MIRROR_X, MIRROR_Y, make_ghosts
-from .kernels import SUPPORT, kernel_constants
+from .kernels import SUPPORT, kernel_constants, kernel_w
 from .neighbours import (
     bin_particles, copy_rows_by_cell, count_length_changes, partner_capacity,
     reverse_partners, search_window, shares_smoothing_length,
@@ -36,9 +36,11 @@ from .simd import (
 )
 
 # physics: array of scalars passed to the engine
-G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED = range(6)
-# smoothing-length law ell = ell0 * (V / (area h))**alpha, clipped to [min, max]
-ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX = range(5)
+G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED, STOP_KINETIC = range(7)
+# smoothing-length law ell = ell0 * (V / (area h))**alpha, clipped to [min, max]; and the
+# fraction of its own kernel weight each particle's depth leaves out
+# (:func:`~landlab_sphflow.sph.kernels.lattice_self_correction`)
+ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX, SELF_DEPTH = range(6)
 # fields the pair loops read from the cell-ordered copy, and their rows there
 POSITION_ROWS = np.array([X, Y, VOL, ELL])
 POSITION_ROWS_BY_CELL = np.array([CX, CY, CVOL, CELL])
@@ -59,7 +61,10 @@ def terrain_terms(fields, i, surfaces, geometry, physics, rheo_kind):
     With the frictional rheology its basal pore pressure is also capped at liquefaction of
     its current column (it needs the new g_n and depth).
     """
-    _, zx, zy, zxx, zxy, zyy = sample_terrain(surfaces, geometry, fields[X, i], fields[Y, i])
+    z, zx, zy, zxx, zxy, zyy = sample_terrain(surfaces, geometry, fields[X, i], fields[Y, i])
+    fields[ZS, i] = z
+    fields[ZX, i] = zx
+    fields[ZY, i] = zy
     c2, g_n = normal_gravity(physics[G], zx, zy, zxx, zxy, zyy, fields[VX, i], fields[VY, i])
     fields[GN, i] = g_n
     fields[PF, i] = pressure_coefficient(c2, g_n)
@@ -72,15 +77,16 @@ def terrain_terms(fields, i, surfaces, geometry, physics, rheo_kind):
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
 def reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surfaces, geometry,
-                              physics, rheo_kind):
-    """Per real particle: the reverse partners' share of its depth, which completes it, then
-    the terrain terms that need it (one pass: one parallel region, the particle's fields
-    read once)."""
+                              physics, rheo_kind, self_depth):
+    """Per real particle: the reverse partners' share of its depth and the self-contribution
+    correction (``self_depth`` times V_I W(0, l_I)), which complete it, then the terrain
+    terms that need it (one pass: one parallel region, the particle's fields read once)."""
     for i in prange(n):
         if status[i] == REMOVED:
             continue
         fields[H, i] += reverse_depth(i, fields[X], fields[Y], fields[VOL], fields[ELL],
                                       reverse_start, reverse)
+        fields[H, i] -= self_depth * fields[VOL, i] * kernel_w(0.0, fields[ELL, i])
         terrain_terms(fields, i, surfaces, geometry, physics, rheo_kind)
 
 
@@ -315,7 +321,7 @@ def evaluate_rates(fields, by_cell, status, n, cell_of, order, source, mirror, c
         fields, by_cell, status, n, n_total, cell_of, order, source, count, start, partners,
         reverse_start, reverse)
     reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surfaces, geometry,
-                              physics, rheo_kind)
+                              physics, rheo_kind, law[SELF_DEPTH])
     sync_ghosts(fields, n, n_total, source, mirror, GHOST_FLOW_ROWS)
     binned = cell_start[-1]
     copy_rows_by_cell(fields, order, binned, by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)

@@ -20,19 +20,22 @@ from numba import njit, prange
 
 from ..mapping import observe
 from ..particles import (
-    AX, AY, CS, ELL, FLOWING, GN, H, HWREL, MUEFF, P1, REMOVED, RESTING, SIGNAL, VOL, VX, VY,
-    X, XOLD, Y, YOLD,
+    AX, AY, BASAL_WORK, CS, ELL, ENERGY, FLOWING, GN, H, HWREL, MUEFF, P1, PAIR_WORK, REMOVED,
+    RESTING, SIGNAL, VOL, VX, VY, X, XOLD, Y, YOLD, ZS, ZX, ZY,
 )
-from ..rheology import FRICTIONAL, basal_resistance
+from ..rheology import FRICTIONAL, resisted_speed
 from .boundaries import apply_boundaries
 from .entrainment import entrain
 from .evaluation import (
-    ALPHA, AREA, CFL, ELL0, ELL_MAX, ELL_MIN, G, REST_SPEED, RHO, RHO_W, THRESHOLD,
+    ALPHA, AREA, CFL, ELL0, ELL_MAX, ELL_MIN, G, REST_SPEED, RHO, RHO_W, STOP_KINETIC,
+    THRESHOLD,
     evaluate_rates,
 )
 from .kernels import SUPPORT
 from .neighbours import sort_by_cell
-from .rates import pore_pressure_decay
+from .rates import (
+    kick_power, kinetic_energy, pore_pressure_decay, slope_normal_depth,
+)
 from .simd import magnitude
 
 MAX_CELLS_PER_STEP = 0.9
@@ -79,21 +82,28 @@ def particle_time_step(fields, i, physics, stress, cell):
 
 @njit(cache=True, parallel=True)
 def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, stress, law, geometry):
-    """Second half kick, new smoothing lengths, the next stable step and the particles'
-    status, in one pass.
+    """Second half kick, the energy-consistent speed, new smoothing lengths, the next stable
+    step and the particles' status, in one pass.
 
     After the kick the drift limit sees the speed the next drift starts from, and a
     particle the clamp stopped is marked resting (:func:`particle_status`). Returns ``(dt,
     fastest)``: the step, a min-reduction, and the largest speed, a max-reduction (both
     exact in any order, so independent of the thread count). With ``half_dt = 0``
-    (set-up) the kick changes nothing and the status is left as it is.
+    (set-up) the kick changes nothing, the energy budget is set from the state and the
+    status is left as it is.
     """
     cell = min(geometry[2], geometry[3])
     dt = np.inf
     fastest = 0.0
     for i in prange(n):
         if status[i] != REMOVED:
-            clamped_kick(fields, i, half_dt, physics, rheo_kind, rheo)
+            if half_dt > 0.0:
+                clamped_kick(fields, i, half_dt, physics, rheo_kind, rheo)
+                energy_consistent_speed(fields, i, physics[G])
+            else:
+                fields[ENERGY, i] = (physics[G] * fields[ZS, i]
+                                     + kinetic_energy(fields[VX, i], fields[VY, i],
+                                                      fields[ZX, i], fields[ZY, i]))
             fields[ELL, i] = smoothing_length(fields, i, law)
             dt = min(dt, particle_time_step(fields, i, physics, stress, cell))
             speed = magnitude(fields[VX, i], fields[VY, i])
@@ -104,6 +114,33 @@ def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, stress, la
 
 
 @njit(cache=True, inline="always")
+def energy_consistent_speed(fields, i, g):
+    """Set the speed so that the kinetic energy along the surface is the particle's budget
+    less its potential energy at its new position, keeping the direction of motion.
+
+    The budget E = g Z + v^T M v / 2 changes only by the work of the pair forces and of the
+    basal resistance (:func:`clamped_kick`); the terrain's own terms (slope gravity and the
+    curvature in g_n) only steer. The work of gravity is then exactly -g dZ with Z the
+    surface the particle stands on, so no particle gains energy from the sampling of a
+    rough DEM (its gradient and Hessian are not those of the bilinear surface between
+    nodes) or at a slope break. A particle at rest takes its potential energy as budget;
+    one whose budget lies below it stops until it has slid down to it.
+    """
+    kinetic = kinetic_energy(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
+    if kinetic == 0.0:
+        fields[ENERGY, i] = g * fields[ZS, i]
+        return
+    available = fields[ENERGY, i] - g * fields[ZS, i]
+    if available <= 0.0:
+        fields[VX, i] = 0.0
+        fields[VY, i] = 0.0
+        return
+    scale = math.sqrt(available / kinetic)
+    fields[VX, i] *= scale
+    fields[VY, i] *= scale
+
+
+@njit(cache=True, inline="always")
 def particle_status(speed):
     """RESTING if the particle stands still (the friction clamp stopped it), else FLOWING."""
     return RESTING if speed == 0.0 else FLOWING
@@ -111,21 +148,40 @@ def particle_status(speed):
 
 @njit(cache=True, inline="always")
 def clamped_kick(fields, i, half_dt, physics, rheo_kind, rheo):
-    """v += a dt/2, then basal resistance reduces |v| towards zero, never past it."""
-    vx = fields[VX, i] + half_dt * fields[AX, i]
-    vy = fields[VY, i] + half_dt * fields[AY, i]
+    """v += a dt/2, then basal resistance reduces |v| towards zero, never past it
+    (:func:`~landlab_sphflow.rheology.resisted_speed`).
+
+    Books in the particle's energy budget the work of the pair forces (a less the terrain's
+    slope gravity) and of the resistance, each as its velocity change times M at the kick's
+    mean velocity: the three parts then add up to the kick's change of kinetic energy
+    exactly, and the terrain's part is the one the potential energy pays for.
+    """
+    zx = fields[ZX, i]
+    zy = fields[ZY, i]
+    vx0 = fields[VX, i]
+    vy0 = fields[VY, i]
+    vx = vx0 + half_dt * fields[AX, i]
+    vy = vy0 + half_dt * fields[AY, i]
     speed = magnitude(vx, vy)
-    resistance = basal_resistance(rheo_kind, rheo, fields[H, i], fields[GN, i],
-                                  fields[P1, i], fields[HWREL, i], speed, physics[RHO],
-                                  physics[RHO_W], physics[G])
-    loss = resistance * half_dt
-    if speed <= loss:
-        fields[VX, i] = 0.0
-        fields[VY, i] = 0.0
-    else:
-        scale = 1.0 - loss / speed
-        fields[VX, i] = vx * scale
-        fields[VY, i] = vy * scale
+    scale = 0.0
+    if speed > 0.0:
+        h = fields[H, i]
+        along = math.sqrt(2.0 * kinetic_energy(vx, vy, zx, zy)) / speed
+        scale = resisted_speed(rheo_kind, rheo, speed, along, h,
+                               slope_normal_depth(h, zx, zy), fields[GN, i], fields[P1, i],
+                               fields[HWREL, i], half_dt, physics[RHO], physics[RHO_W],
+                               physics[G]) / speed
+    mean_vx = 0.5 * (vx0 + scale * vx)
+    mean_vy = 0.5 * (vy0 + scale * vy)
+    pair_ax = fields[AX, i] + fields[GN, i] * zx
+    pair_ay = fields[AY, i] + fields[GN, i] * zy
+    pair_work = half_dt * kick_power(pair_ax, pair_ay, mean_vx, mean_vy, zx, zy)
+    basal_work = kick_power((scale - 1.0) * vx, (scale - 1.0) * vy, mean_vx, mean_vy, zx, zy)
+    fields[ENERGY, i] += pair_work + basal_work
+    fields[PAIR_WORK, i] += pair_work
+    fields[BASAL_WORK, i] += basal_work
+    fields[VX, i] = scale * vx
+    fields[VY, i] = scale * vy
 
 
 @njit(cache=True, inline="always")
@@ -150,13 +206,26 @@ def kick_and_drift(fields, status, n, dt, physics, rheo_kind, rheo):
 
 
 @njit(cache=True)
-def freeze(fields, status, n):
+def freeze(fields, status, n, g):
     """End of an event: every particle left is put at rest."""
     for i in range(n):
         if status[i] != REMOVED:
             fields[VX, i] = 0.0
             fields[VY, i] = 0.0
+            fields[ENERGY, i] = g * fields[ZS, i]
             status[i] = RESTING
+
+
+@njit(cache=True)
+def kinetic_energy_total(fields, status, n):
+    """Sum of V |v_3D|**2 / 2 over the particles in the domain (serial: the same sum on any
+    thread count)."""
+    total = 0.0
+    for i in range(n):
+        if status[i] != REMOVED:
+            total += fields[VOL, i] * kinetic_energy(fields[VX, i], fields[VY, i],
+                                                     fields[ZX, i], fields[ZY, i])
+    return total
 
 
 @njit(cache=True)
@@ -164,12 +233,14 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
             partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
             rheo_kind, rheo, stress, t, t_end, dt, max_steps, acc_volume, acc_momentum,
             acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched, stop_at_rest,
-            entrainment_coefficient, erodible_volume, eroded_volume):
+            entrainment_coefficient, erodible_volume, eroded_volume, kinetic):
     """Step until ``t_end``, ``max_steps`` steps or no particles are left.
 
     With ``stop_at_rest`` the event also ends once no particle is faster than
-    ``physics[REST_SPEED]`` (the mass is then frozen at rest); otherwise a mass at rest keeps
-    being stepped, held exactly by the friction clamp. Expects the rates of the current state
+    ``physics[REST_SPEED]``, or once the kinetic energy of the mass has fallen to
+    ``physics[STOP_KINETIC]`` times its peak over the event (the mass is then frozen at
+    rest); otherwise a mass at rest keeps being stepped, held exactly by the friction
+    clamp. ``kinetic`` holds ``[peak, now]`` of that energy (m**5/s**2) across calls. Expects the rates of the current state
     to be evaluated (``dt`` is the stable step they gave). Returns
     ``(t, dt, steps, outflow, at_rest, partners, reverse)``, ``at_rest`` true when every
     particle rests, the last two the pair-list arrays (new ones if they grew); ``dt``
@@ -202,8 +273,11 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
         steps += 1
         observe(fields, status, n, kind, geometry, t, physics[THRESHOLD], acc_volume,
                 acc_momentum, acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched)
-        if stop_at_rest and fastest <= physics[REST_SPEED]:
-            freeze(fields, status, n)
+        kinetic[1] = kinetic_energy_total(fields, status, n)
+        kinetic[0] = max(kinetic[0], kinetic[1])
+        if stop_at_rest and (fastest <= physics[REST_SPEED]
+                             or kinetic[1] <= physics[STOP_KINETIC] * kinetic[0]):
+            freeze(fields, status, n, physics[G])
             fastest = 0.0
         at_rest = fastest == 0.0
         if (stop_at_rest and at_rest) or not np.isfinite(dt):

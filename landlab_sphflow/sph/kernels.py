@@ -8,6 +8,8 @@ the smoothing length grows relative to the particle spacing.
 """
 import math
 
+import numpy as np
+
 from numba import njit
 
 SUPPORT = 2.0
@@ -66,3 +68,20 @@ def kernel_gradient_from(r, inv_support, gradient_norm):
     """
     t = max(1.0 - r * inv_support, 0.0)
     return gradient_norm * t * t * t
+
+
+def lattice_self_correction(ratio, extent=8):
+    """Fraction epsilon of a particle's own kernel weight to take out of its SPH depth so
+    that a square lattice of spacing d with smoothing length ``ratio`` d sums to its
+    thickness exactly.
+
+    The kernel sum sum_J V_J W_IJ over a lattice overestimates the depth by the kernel's
+    lattice error, most of it the particle's own weight V_I W(0) (Wendland C2 at
+    ``ratio`` 1.3: +1.05 %); h_I = sum_J V_J W_IJ - epsilon V_I W(0, l_I) removes it (a
+    self-contribution correction as in Dehnen and Aly, 2012, MNRAS 425, 1068), exactly at
+    the seeding spacing and to a few 0.1 % as l/d grows to 2.
+    """
+    offsets = np.arange(-extent, extent + 1, dtype=np.float64)
+    r = np.hypot(*np.meshgrid(offsets, offsets)).ravel()
+    total = sum(kernel_w(float(value), ratio) for value in r)
+    return (total - 1.0) / kernel_w(0.0, ratio)

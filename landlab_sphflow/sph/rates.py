@@ -38,6 +38,44 @@ def normal_gravity(g, zx, zy, zxx, zxy, zyy, vx, vy):
 
 
 @njit(cache=True, inline="always")
+def vertical_velocity(vx, vy, zx, zy):
+    """Vertical velocity of a point moving with horizontal velocity v along the surface,
+    grad Z . v."""
+    return zx * vx + zy * vy
+
+
+@njit(cache=True, inline="always")
+def surface_speed(vx, vy, zx, zy):
+    """Speed along the basal surface, sqrt(|v|**2 + (grad Z . v)**2): the speed of the
+    infinite-landslide laws (section 3) and of the hazard fields."""
+    w = vertical_velocity(vx, vy, zx, zy)
+    return math.sqrt(vx * vx + vy * vy + w * w)
+
+
+@njit(cache=True, inline="always")
+def kinetic_energy(vx, vy, zx, zy):
+    """Specific kinetic energy of the motion along the surface, (|v|**2 + (grad Z . v)**2) / 2,
+    i.e. v^T M v / 2 with the surface metric M = I + grad Z grad Z^T."""
+    w = vertical_velocity(vx, vy, zx, zy)
+    return 0.5 * (vx * vx + vy * vy + w * w)
+
+
+@njit(cache=True, inline="always")
+def kick_power(ax, ay, vx, vy, zx, zy):
+    """Rate of change of the kinetic energy that a horizontal acceleration a gives a particle
+    moving at v, a^T M v (exact over a kick when v is the kick's mean velocity)."""
+    return ax * vx + ay * vy + vertical_velocity(ax, ay, zx, zy) * vertical_velocity(
+        vx, vy, zx, zy)
+
+
+@njit(cache=True, inline="always")
+def slope_normal_depth(h, zx, zy):
+    """Slope-normal thickness h cos(theta) of a vertical thickness h, cos(theta) =
+    1 / sqrt(1 + |grad Z|**2) (eq. 13: |N^B| = 1 / cos(theta))."""
+    return h / math.sqrt(1.0 + zx * zx + zy * zy)
+
+
+@njit(cache=True, inline="always")
 def slope_gravity(g_n, zx, zy):
     """Horizontal acceleration of gravity along the basal surface, -g_n grad Z (eq. 11, b_i)."""
     return -g_n * zx, -g_n * zy
