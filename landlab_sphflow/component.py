@@ -21,6 +21,7 @@ from .inputs import (
 from .rheology import RHEOLOGIES, Frictional
 from .seeding import seed_lattice
 from .simulation import Simulation
+from .snapshots import SnapshotRecorder
 from .terrain import ACTIVE, WALL, Terrain
 
 _KEYWORDS = (
@@ -39,6 +40,7 @@ _KEYWORDS = (
     "update_topography",
     "saturation",
     "source_in_topography",
+    "output_interval",
 )
 
 
@@ -83,7 +85,9 @@ class SPHRunout(Component):
         it; it ends the slow creep of deposits near their critical state (a Bingham slump
         approaches eq. 52's profile only asymptotically).
     progress : bool, optional
-        Show a progress bar (simulated time) during whole-event runs.
+        Show a progress bar (simulated time) during whole-event runs, and say so (once
+        per process) where the numba engine is about to compile (about 30 s with an
+        empty numba cache).
     entrainment_coefficient : float, optional
         E_s (1/m) of the erosion law e = E_s h |v| along the path, so a particle's volume
         grows as V_0 exp(E_s s) over a path length s; 0 (default) turns entrainment off.
@@ -116,6 +120,11 @@ class SPHRunout(Component):
         (LandslideProbability's wetness, clipped to [0, 1]), ``"water_table__elevation"``
         (with ``aquifer_base__elevation``: the saturated fraction of the column between
         them and the surface), or any node field name or node array of values in [0, 1].
+    output_interval : float, optional
+        Keep a snapshot of flow depth and speed every this many simulated seconds (and at
+        t = 0), read back as the time series :attr:`snapshots`; None (default) keeps
+        none. Each is taken after the first time step that reaches its time; the steps
+        are those of a run without snapshots.
 
     Examples
     --------
@@ -176,6 +185,7 @@ class SPHRunout(Component):
         update_topography=False,
         saturation=None,
         source_in_topography=False,
+        output_interval=None,
         **kwargs,
     ):
         if kwargs:
@@ -217,6 +227,8 @@ class SPHRunout(Component):
                 f"source_in_topography must be True or False, got {source_in_topography!r}"
             )
         soil_field = read_soil_field(grid, erodible_depth, coefficient > 0.0)
+        if output_interval is not None:
+            output_interval = positive("output_interval", output_interval)
 
         kind = node_kinds(grid)
         elevation = np.asarray(grid.at_node["topographic__elevation"], dtype=float)
@@ -251,6 +263,10 @@ class SPHRunout(Component):
                                                grid.dy, shape[0], shape[1], spacing,
                                                return_nodes=True)
         particle_saturation = None if node_saturation is None else node_saturation[seeded_at]
+        if self._progress and nodes.size:
+            from .engine_cache import announce_compilation
+
+            announce_compilation()
         self._sim = Simulation(terrain, x, y, volume, spacing, rheology, density,
                                fluid_density, depth_threshold, rest_speed,
                                saturation=particle_saturation,
@@ -264,6 +280,10 @@ class SPHRunout(Component):
         self._topography_updated = False
         self.initialize_output_fields()
         self._write_fields(whole=True)
+        self._snapshots = None
+        if output_interval is not None:
+            self._snapshots = SnapshotRecorder(output_interval)
+            self._snapshots.start(self._sim)
 
     def run_one_step(self, dt=None):
         """Run the whole event (``dt=None``) or advance by ``dt`` seconds.
@@ -283,7 +303,7 @@ class SPHRunout(Component):
             t_end = self._max_duration
             bar = self._progress_bar(t_end - sim.time)
             try:
-                sim.run(t_end, progress=None if bar is None else bar.update)
+                self._advance(t_end, progress=None if bar is None else bar.update)
                 if bar is not None and sim.at_rest:
                     bar.set_postfix_str(f"at rest at {sim.time:.1f} s")
                     bar.update(bar.total - bar.n)
@@ -294,12 +314,18 @@ class SPHRunout(Component):
         else:
             dt = positive("dt", dt)
             t_end = sim.time + dt
-            sim.run(t_end, stop_at_rest=False)
+            self._advance(t_end, stop_at_rest=False)
             self._finished = False
         self._write_fields()
         ended = self._finished or self.at_rest
         if self._update_topography and ended and not self._topography_updated:
             self._apply_terrain_update()
+
+    def _advance(self, t_end, progress=None, stop_at_rest=True):
+        if self._snapshots is None:
+            self._sim.run(t_end, progress=progress, stop_at_rest=stop_at_rest)
+        else:
+            self._snapshots.run(self._sim, t_end, progress=progress, stop_at_rest=stop_at_rest)
 
     def _apply_terrain_update(self):
         """dz = deposit - source - erosion into the topography and the soil depth, once."""
@@ -324,6 +350,18 @@ class SPHRunout(Component):
     def particles(self):
         """The particles in the domain as an ``xarray.Dataset`` (one row per particle)."""
         return self._sim.state.to_dataset()
+
+    @property
+    def snapshots(self):
+        """The snapshots of ``output_interval`` as an ``xarray.Dataset`` on ``(time, y, x)``.
+
+        Over the window of nodes the flow has reached (coordinates ``x``, ``y`` of the
+        grid's nodes): ``flow_depth`` (m) and ``flow_speed`` (m/s), and the centre of mass
+        and volume in the domain on ``time`` (see :mod:`landlab_sphflow.snapshots`).
+        """
+        if self._snapshots is None:
+            raise ValueError("no snapshots: give SPHRunout an output_interval (s)")
+        return self._snapshots.to_dataset(self.grid)
 
     @property
     def volume_balance(self):

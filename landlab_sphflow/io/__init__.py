@@ -13,10 +13,13 @@ Landlab's NetCDF writer expects it: ``grid.grid_mapping = {"name": "spatial_ref"
 GeoTIFF needs the optional extra: ``pip install "landlab_sphflow[geotiff]"`` (rasterio).
 """
 from .common import DEFAULT_NODATA, GRID_MAPPING_NAME, grid_crs
-from .netcdf import read_netcdf, write_netcdf
-from .rasters import read_esri_ascii, read_geotiff, write_geotiff
+from .netcdf import georeference, read_netcdf, write_netcdf
+from .rasters import (
+    read_esri_ascii, read_geotiff, read_raster, write_esri_ascii, write_geotiff,
+)
 
 __all__ = [
-    "DEFAULT_NODATA", "GRID_MAPPING_NAME", "grid_crs", "read_esri_ascii", "read_geotiff",
-    "read_netcdf", "write_geotiff", "write_netcdf",
+    "DEFAULT_NODATA", "GRID_MAPPING_NAME", "georeference", "grid_crs", "read_esri_ascii",
+    "read_geotiff", "read_netcdf", "read_raster", "write_esri_ascii", "write_geotiff",
+    "write_netcdf",
 ]

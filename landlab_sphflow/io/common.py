@@ -33,8 +33,34 @@ def existing_file(path, argument="path"):
     return path
 
 
-def check_same_raster(grid, shape, spacing, xy_of_lower_left, source):
-    """Raise unless ``grid`` has this raster's shape, spacing and origin."""
+def check_geometry(shape, spacing, xy_of_lower_left, source):
+    """Raise unless a raster's shape is positive and its spacing and origin finite (> 0)."""
+    if len(shape) != 2 or min(shape) < 1:
+        raise ValueError(f"{source}: the raster must have at least one row and column, got "
+                         f"shape {tuple(shape)}")
+    if not all(np.isfinite(d) and d > 0.0 for d in spacing):
+        raise ValueError(f"{source}: cell size must be a finite number > 0, got "
+                         f"{tuple(float(d) for d in spacing)}")
+    if not all(np.isfinite(v) for v in xy_of_lower_left):
+        raise ValueError(f"{source}: the lower-left corner must be finite, got "
+                         f"{tuple(float(v) for v in xy_of_lower_left)}")
+
+
+def same_crs(a, b):
+    """True unless both CRSs are known and differ (compared by rasterio where it can parse
+    them, else as text)."""
+    if not a or not b or a == b:
+        return True
+    try:
+        rasterio = import_rasterio()
+        return rasterio.crs.CRS.from_user_input(a) == rasterio.crs.CRS.from_user_input(b)
+    except Exception:  # noqa: BLE001 - unparsable WKT: fall back to the text
+        return " ".join(a.split()) == " ".join(b.split())
+
+
+def check_same_raster(grid, shape, spacing, xy_of_lower_left, source, crs_wkt=None):
+    """Raise unless ``grid`` has this raster's shape, spacing, origin and (if both have
+    one) CRS."""
     if not isinstance(grid, RasterModelGrid):
         raise TypeError(f"grid must be a RasterModelGrid, got {type(grid).__name__}")
     if tuple(grid.shape) != tuple(shape):
@@ -51,14 +77,46 @@ def check_same_raster(grid, shape, spacing, xy_of_lower_left, source):
             f"{source} has its lower-left node at {tuple(xy_of_lower_left)} but grid has "
             f"it at {tuple(grid.xy_of_lower_left)}"
         )
+    if not same_crs(grid_crs(grid), crs_wkt):
+        raise ValueError(
+            f"{source} has another CRS than the grid; reproject it onto the DEM's grid first "
+            f"(file: {_short_crs(crs_wkt)}; grid: {_short_crs(grid_crs(grid))})"
+        )
+
+
+def _short_crs(wkt):
+    """The name in a WKT string (its first quoted text), for messages."""
+    start = wkt.find('"')
+    end = wkt.find('"', start + 1)
+    return wkt[start + 1:end] if 0 <= start < end else wkt[:60]
+
+
+def nodata_mask(values, nodata):
+    """Where ``values`` are NaN, infinite or the nodata value.
+
+    A huge nodata (|nodata| >= 1e30, e.g. GDAL's float32 -3.4028235e38) also matches the
+    values within 1e-5 of it (relative), so a nodata written with fewer digits than its
+    header's, or stored as float32, still counts.
+
+    Examples
+    --------
+    >>> nodata_mask(np.array([1.0, np.nan, -9999.0, -3.40282e38]), -3.4028235e38).tolist()
+    [False, True, False, True]
+    """
+    values = np.asarray(values, dtype=float)
+    missing = ~np.isfinite(values)
+    if nodata is None or not np.isfinite(nodata):
+        return missing
+    missing |= values == nodata
+    if abs(nodata) >= 1e30:
+        missing |= np.isclose(values, nodata, rtol=1e-5, atol=0.0)
+    return missing
 
 
 def add_node_field(grid, name, values, nodata, close_nodata, nodata_fill):
     """Put ``values`` (grid order) on ``grid`` as ``name``; close or fill the NODATA nodes."""
     values = np.asarray(values, dtype=float)
-    missing = ~np.isfinite(values)
-    if nodata is not None:
-        missing |= values == nodata
+    missing = nodata_mask(values, nodata)
     if nodata_fill is not None:
         values = np.where(missing, float(nodata_fill), values)
     grid.add_field(name, values, at="node", clobber=True)

@@ -13,13 +13,87 @@ from .common import (
 )
 
 
-def write_netcdf(grid, path, names=None, crs=None, attrs=None, closed_as_nodata=True):
+CONVENTIONS = "CF-1.8"
+
+
+def package_version():
+    """The installed version of landlab_sphflow (the package's own when not installed)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("landlab_sphflow")
+    except metadata.PackageNotFoundError:
+        from .. import __version__
+
+        return __version__
+
+
+def georeference(ds, grid, crs=None, closed_as_nodata=True, history=None):
+    """Make a results dataset on the grid's raster a CF, georeferenced one (in place).
+
+    Every float variable whose last dims are ``(y, x)`` gets NaN at the grid's closed nodes
+    (``closed_as_nodata``) and, where a CRS is known, ``grid_mapping = "spatial_ref"``; the
+    scalar ``spatial_ref`` variable holds the CRS (``crs_wkt``, GDAL's ``spatial_ref`` and
+    ``GeoTransform``); ``x`` and ``y`` get their CF standard names; the global attributes
+    ``Conventions``, ``source`` (the package and its version) and ``history`` (one line
+    added, if given) are set.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        On dims ``(..., y, x)`` matching ``grid.shape``.
+    grid : RasterModelGrid
+        Its closed nodes and CRS (:func:`grid_crs`).
+    crs : str or int, optional
+        CRS instead of the grid's.
+    closed_as_nodata : bool, optional
+    history : str, optional
+        A line for the ``history`` attribute (e.g. the command run); it is prefixed with
+        the UTC time.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``ds``.
+    """
+    import datetime
+
+    crs_wkt = crs_to_wkt(crs) if crs is not None else grid_crs(grid)
+    closed = (grid.status_at_node == grid.BC_NODE_IS_CLOSED).reshape(grid.shape)
+    gridded = [name for name, var in ds.data_vars.items() if var.dims[-2:] == ("y", "x")]
+    for name in gridded:
+        if closed_as_nodata and ds[name].dtype.kind == "f" and closed.any():
+            attrs = ds[name].attrs
+            ds[name] = ds[name].where(~closed)
+            ds[name].attrs = attrs
+    ds["x"].attrs["standard_name"] = "projection_x_coordinate"
+    ds["y"].attrs["standard_name"] = "projection_y_coordinate"
+    if crs_wkt:
+        west, north = west_north_edges(grid)
+        geotransform = f"{west} {grid.dx} 0 {north} 0 {-grid.dy}"
+        ds[GRID_MAPPING_NAME] = ((), np.int32(0), {"crs_wkt": crs_wkt, "spatial_ref": crs_wkt,
+                                                   "GeoTransform": geotransform})
+        for name in gridded:
+            ds[name].attrs["grid_mapping"] = GRID_MAPPING_NAME
+    ds.attrs["Conventions"] = CONVENTIONS
+    ds.attrs["source"] = f"landlab_sphflow {package_version()}"
+    if history:
+        stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+        line = f"{stamp}: {history}"
+        ds.attrs["history"] = (f"{ds.attrs['history']}\n{line}" if ds.attrs.get("history")
+                               else line)
+    return ds
+
+
+def write_netcdf(grid, path, names=None, crs=None, attrs=None, closed_as_nodata=True,
+                 extra=None, history=None):
     """Write node fields to NetCDF with the georeferencing kept (CF conventions).
 
     The variables of :func:`landlab_sphflow.results.fields_to_dataset` (dims ``(y, x)``,
     node coordinates ``x`` and ``y`` in m), plus, where a CRS is known, a scalar
     ``spatial_ref`` variable with ``crs_wkt`` (and GDAL's ``spatial_ref`` and
-    ``GeoTransform``) that every field names as its ``grid_mapping``.
+    ``GeoTransform``) that every field names as its ``grid_mapping``
+    (see :func:`georeference`).
 
     Parameters
     ----------
@@ -34,6 +108,11 @@ def write_netcdf(grid, path, names=None, crs=None, attrs=None, closed_as_nodata=
         Global attributes (e.g. :func:`landlab_sphflow.results.run_attrs`).
     closed_as_nodata : bool, optional
         Write closed nodes as NaN, so that :func:`read_netcdf` closes them again.
+    extra : dict, optional
+        More variables, ``name: node_array`` or ``name: (node_array, attrs)``
+        (see :func:`~landlab_sphflow.results.fields_to_dataset`).
+    history : str, optional
+        A line for the ``history`` attribute.
 
     Returns
     -------
@@ -57,21 +136,8 @@ def write_netcdf(grid, path, names=None, crs=None, attrs=None, closed_as_nodata=
     True
     """
     names = field_names(grid, names)
-    crs_wkt = crs_to_wkt(crs) if crs is not None else grid_crs(grid)
-    ds = fields_to_dataset(grid, names=names, attrs=attrs)
-    if closed_as_nodata:
-        closed = (grid.status_at_node == grid.BC_NODE_IS_CLOSED).reshape(grid.shape)
-        for name in names:
-            ds[name] = ds[name].where(~closed)
-    ds["x"].attrs["standard_name"] = "projection_x_coordinate"
-    ds["y"].attrs["standard_name"] = "projection_y_coordinate"
-    if crs_wkt:
-        west, north = west_north_edges(grid)
-        geotransform = f"{west} {grid.dx} 0 {north} 0 {-grid.dy}"
-        ds[GRID_MAPPING_NAME] = ((), np.int32(0), {"crs_wkt": crs_wkt, "spatial_ref": crs_wkt,
-                                                   "GeoTransform": geotransform})
-        for name in names:
-            ds[name].attrs["grid_mapping"] = GRID_MAPPING_NAME
+    ds = fields_to_dataset(grid, names=names, attrs=attrs, extra=extra)
+    georeference(ds, grid, crs=crs, closed_as_nodata=closed_as_nodata, history=history)
     return dataset_to_netcdf(ds, output_path(path))
 
 

@@ -7,7 +7,8 @@ from landlab import RasterModelGrid
 from landlab.io import esri_ascii
 
 from .common import (
-    DEFAULT_NODATA, add_node_field, check_same_raster, crs_to_wkt, existing_file,
+    DEFAULT_NODATA, add_node_field, check_geometry, check_same_raster, crs_to_wkt,
+    existing_file,
     field_names, grid_crs, import_rasterio, node_values, output_path, set_crs,
     west_north_edges,
 )
@@ -74,27 +75,46 @@ def read_esri_ascii(path, name="topographic__elevation", grid=None, close_nodata
     True
     """
     path = existing_file(path)
-    with open(path) as stream:
-        text = stream.read()
+    try:
+        with open(path) as stream:
+            text = stream.read()
+    except UnicodeDecodeError:
+        raise ValueError(f"{path!r} is not a valid ESRI ASCII grid: not a text file") from None
     try:
         header = esri_ascii.parse(text)
+    except esri_ascii.EsriAsciiError as error:
+        raise ValueError(f"{path!r} is not a valid ESRI ASCII grid: {error}") from None
+    n_rows, n_cols = int(header["nrows"]), int(header["ncols"])
+    cell = float(header["cellsize"])
+    corner = "xllcorner" in header
+    x0 = float(header["xllcorner" if corner else "xllcenter"])
+    y0 = float(header["yllcorner" if corner else "yllcenter"])
+    check_geometry((n_rows, n_cols), (cell, cell), (x0, y0), repr(path))
+    try:
         args, values = esri_ascii.lazy_loads(text, at="node", name=name)
     except esri_ascii.EsriAsciiError as error:
         raise ValueError(f"{path!r} is not a valid ESRI ASCII grid: {error}") from None
-    except ValueError:
+    except ValueError as error:
+        counted = len(text.split()) - 2 * len(header)
+        if counted == n_rows * n_cols:
+            raise ValueError(f"{path!r}: a data value is not a number ({error})") from None
         raise ValueError(
-            f"{path!r}: the header gives {header['nrows']} rows x {header['ncols']} columns, "
-            "but the data do not fill that shape"
+            f"{path!r}: the header gives {n_rows} rows x {n_cols} columns, "
+            f"but the data do not fill that shape ({counted} values)"
         ) from None
+    prj = os.path.splitext(path)[0] + ".prj"
+    crs_wkt = None
+    if os.path.isfile(prj):
+        with open(prj) as stream:
+            crs_wkt = stream.read().strip() or None
     if grid is None:
         grid = RasterModelGrid(args.shape, xy_spacing=args.xy_spacing,
                                xy_of_lower_left=args.xy_of_lower_left)
     else:
-        check_same_raster(grid, args.shape, args.xy_spacing, args.xy_of_lower_left, path)
-    prj = os.path.splitext(path)[0] + ".prj"
-    if os.path.isfile(prj):
-        with open(prj) as stream:
-            set_crs(grid, stream.read().strip())
+        check_same_raster(grid, args.shape, args.xy_spacing, args.xy_of_lower_left,
+                          repr(path), crs_wkt)
+    if grid_crs(grid) is None:
+        set_crs(grid, crs_wkt)
     return add_node_field(grid, name, values, header.get("nodata_value", DEFAULT_NODATA),
                            close_nodata, nodata_fill)
 
@@ -136,7 +156,11 @@ def read_geotiff(path, name="topographic__elevation", grid=None, band=1, close_n
     """
     rasterio = import_rasterio()
     path = existing_file(path)
-    with rasterio.open(path) as src:
+    try:
+        src = rasterio.open(path)
+    except rasterio.errors.RasterioIOError as error:
+        raise ValueError(f"{path!r} is not a raster GDAL can read: {error}") from None
+    with src:
         if not 1 <= band <= src.count:
             raise ValueError(f"band must be between 1 and {src.count} for {path!r}, got {band}")
         transform = src.transform
@@ -149,6 +173,7 @@ def read_geotiff(path, name="topographic__elevation", grid=None, band=1, close_n
     dx, dy = abs(transform.a), abs(transform.e)
     west = transform.c if transform.a > 0 else transform.c + transform.a * n_cols
     south = min(transform.f, transform.f + transform.e * n_rows)
+    check_geometry((n_rows, n_cols), (dx, dy), (west, south), repr(path))
     if transform.e < 0:  # north-up: the first row is the northern one
         values = np.flipud(values)
     if transform.a < 0:
@@ -158,8 +183,10 @@ def read_geotiff(path, name="topographic__elevation", grid=None, band=1, close_n
         grid = RasterModelGrid((n_rows, n_cols), xy_spacing=(dx, dy),
                                xy_of_lower_left=xy_of_lower_left)
     else:
-        check_same_raster(grid, (n_rows, n_cols), (dx, dy), xy_of_lower_left, path)
-    set_crs(grid, crs_wkt)
+        check_same_raster(grid, (n_rows, n_cols), (dx, dy), xy_of_lower_left, repr(path),
+                          crs_wkt)
+    if grid_crs(grid) is None:
+        set_crs(grid, crs_wkt)
     return add_node_field(grid, name, values.ravel(), nodata, close_nodata, nodata_fill)
 
 
@@ -206,3 +233,86 @@ def write_geotiff(grid, path, names=None, crs=None, nodata=DEFAULT_NODATA,
         for band, name in enumerate(names, start=1):
             dst.set_band_description(band, name)
     return path
+
+
+def write_esri_ascii(grid, path, name, crs=None, nodata=DEFAULT_NODATA,
+                     closed_as_nodata=True):
+    """Write one node field as an ESRI ASCII grid (and its CRS as a ``.prj`` beside it).
+
+    NaN values (and closed nodes, with ``closed_as_nodata``) are written as ``nodata``.
+
+    Parameters
+    ----------
+    grid : RasterModelGrid
+        With square cells (``dx == dy``), as the format has one cell size.
+    path : str or path
+        The ``.asc`` file (its folder is created).
+    name : str
+        The node field.
+    crs : str or int, optional
+        CRS; default the grid's (:func:`grid_crs`); a ``.prj`` is written only with one.
+    nodata : float, optional
+    closed_as_nodata : bool, optional
+
+    Returns
+    -------
+    str
+        The path written.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from landlab import RasterModelGrid
+    >>> grid = RasterModelGrid((2, 3), xy_spacing=10.0, xy_of_lower_left=(105.0, 205.0))
+    >>> _ = grid.add_field("runout__arrival_time", [0.0, 1.5, np.nan, 3, 4, 5], at="node")
+    >>> path = write_esri_ascii(grid, os.path.join(tempfile.mkdtemp(), "t.asc"),
+    ...                         "runout__arrival_time", closed_as_nodata=False)
+    >>> print(open(path).read())
+    ncols 3
+    nrows 2
+    xllcorner 100.0
+    yllcorner 200.0
+    cellsize 10.0
+    NODATA_value -9999
+    3 4 5
+    0 1.5 -9999
+    <BLANKLINE>
+    >>> back = read_esri_ascii(path, name="t", close_nodata=False)
+    >>> back.at_node["t"].tolist()
+    [0.0, 1.5, -9999.0, 3.0, 4.0, 5.0]
+    """
+    if not np.isclose(grid.dx, grid.dy, rtol=1e-9, atol=0.0):
+        raise ValueError(f"ESRI ASCII needs square cells; the grid has dx {grid.dx}, dy "
+                         f"{grid.dy} (write a GeoTIFF instead)")
+    names = field_names(grid, name)
+    crs_wkt = crs_to_wkt(crs) if crs is not None else grid_crs(grid)
+    closed = grid.status_at_node == grid.BC_NODE_IS_CLOSED if closed_as_nodata else None
+    values = np.flipud(node_values(grid, names[0], nodata, closed))
+    values = np.where(np.isfinite(values), values, nodata)
+    west, north = west_north_edges(grid)
+    south = north - grid.shape[0] * grid.dy
+    lines = [f"ncols {grid.shape[1]}", f"nrows {grid.shape[0]}", f"xllcorner {west!r}",
+             f"yllcorner {south!r}", f"cellsize {float(grid.dx)!r}", f"NODATA_value {nodata:g}"]
+    lines += [" ".join(f"{v:.10g}" for v in row) for row in values]
+    path = output_path(path)
+    with open(path, "w") as stream:
+        stream.write("\n".join(lines) + "\n")
+    if crs_wkt:
+        with open(os.path.splitext(path)[0] + ".prj", "w") as stream:
+            stream.write(crs_wkt)
+    return path
+
+
+RASTER_READERS = {".asc": read_esri_ascii, ".txt": read_esri_ascii}
+"""Readers by file extension; any other extension goes to :func:`read_geotiff` (GDAL)."""
+
+
+def read_raster(path, name="topographic__elevation", grid=None, close_nodata=True,
+                nodata_fill=None):
+    """Read an ESRI ASCII (``.asc``, ``.txt``) or a GeoTIFF (any other extension) raster.
+
+    See :func:`read_esri_ascii` and :func:`read_geotiff` (band 1) for the parameters.
+    """
+    reader = RASTER_READERS.get(os.path.splitext(os.fspath(path))[1].lower(), read_geotiff)
+    return reader(path, name=name, grid=grid, close_nodata=close_nodata,
+                  nodata_fill=nodata_fill)
