@@ -7,21 +7,22 @@
     h_w^rel = 0.25, p_w^rel = 1.0, the table's row; the paper's text quotes
     h_w^rel = 1.0, p_w^rel = 0.25 for the same case). Writes a NetCDF file and three PNG
     maps per case and a ``summary.json``, and prints the runout of each case.
-``sphflow run``
-    A terrain and a source thickness from ESRI ASCII grids, a frictional rheology from the
-    options; writes the NetCDF file and maps of that run.
+``sphflow run CONFIG``
+    One event from a TOML file (``sphflow run --example`` prints a commented one): a DEM
+    (ESRI ASCII or GeoTIFF), a source (polygons, a thickness raster or a mask), optional
+    soil depth and wetness rasters, any rheology and every SPHRunout keyword (see
+    :mod:`landlab_sphflow.runconfig`); options such as ``--dem``, ``--source`` and
+    ``--tan-phi`` set or override single keys. Writes a CF NetCDF file, one GeoTIFF per
+    output field on the DEM's grid (ESRI ASCII on request), maps, the thalweg profile,
+    the snapshots and their animation, the particles, ``summary.json`` and a log.
 ``sphflow hazard CONFIG``
     An ensemble (uncertain rheology, volume, sources) from a TOML file, run on a local
     Dask cluster, a scheduler's or serially, reduced to hazard maps: see
     :mod:`landlab_sphflow.hazard.config`; ``sphflow hazard --example`` prints a
     commented example file.
 
-Runout length (as printed and stored): the horizontal distance from the uppermost source
-node (highest initial elevation) to the farthest node whose deposit thickness exceeds the
-deposit threshold. Runout angle: atan(drop / length), the drop being the initial elevation
-difference between those two nodes (the Fahrboeschung of the deposit's tip). Because a few
-particles strung out ahead of the body also leave a deposit, the distance within which 95 %
-of the deposited volume lies is reported as well.
+Runout length and angle: see :mod:`landlab_sphflow.analysis`. A fault in a config or an
+option ends the command with one line on stderr and exit status 2.
 """
 import argparse
 import json
@@ -32,11 +33,10 @@ import time
 
 import numpy as np
 
+from .analysis import DEPOSIT_THRESHOLD, runout_metrics
 from .component import SPHRunout
+from .config_inputs import ConfigError
 from .rheology import Frictional
-
-DEPOSIT_THRESHOLD = 0.1
-"""Deposit thickness (m) above which a node counts towards the runout length."""
 
 CASES = {
     "case2_dry": (
@@ -54,65 +54,6 @@ DEMO_SPACING = 2.5
 DEMO_GRID_SPACING = 5.0
 QUICK_SPACING = 10.0
 QUICK_GRID_SPACING = 10.0
-
-
-def runout_metrics(grid, elevation, source_mask, threshold=DEPOSIT_THRESHOLD):
-    """Runout length, drop, angle and 95 % deposit distance of a finished run.
-
-    Parameters
-    ----------
-    grid : RasterModelGrid
-        With ``runout__deposit_thickness``.
-    elevation : ndarray
-        Initial ``topographic__elevation`` at nodes (before any deposit).
-    source_mask : ndarray of bool
-    threshold : float
-        Deposit thickness (m) above which a node counts.
-
-    Returns
-    -------
-    dict
-        ``runout_length`` (m), ``drop`` (m), ``runout_angle`` (degrees), ``length_95``
-        (m), ``top_node`` and ``far_node``; lengths are NaN without any deposit above the
-        threshold.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from landlab import RasterModelGrid
-    >>> grid = RasterModelGrid((3, 6), xy_spacing=10.0)
-    >>> z = 100.0 - grid.x_of_node
-    >>> deposit = grid.add_zeros("runout__deposit_thickness", at="node")
-    >>> deposit[[9, 10]] = 1.0
-    >>> source = np.zeros(18, dtype=bool); source[7] = True
-    >>> m = runout_metrics(grid, z, source)
-    >>> m["runout_length"], m["drop"], round(m["runout_angle"], 1)
-    (30.0, 30.0, 45.0)
-    """
-    deposit = np.asarray(grid.at_node["runout__deposit_thickness"])
-    elevation = np.asarray(elevation)
-    source_nodes = np.flatnonzero(source_mask)
-    top = int(source_nodes[np.argmax(elevation[source_nodes])])
-    dist = np.hypot(grid.x_of_node - grid.x_of_node[top], grid.y_of_node - grid.y_of_node[top])
-    reached = deposit > threshold
-    result = {"top_node": top, "far_node": -1, "runout_length": math.nan, "drop": math.nan,
-              "runout_angle": math.nan, "length_95": math.nan, "threshold": threshold}
-    if not reached.any():
-        return result
-    far = int(np.argmax(np.where(reached, dist, -1.0)))
-    length = float(dist[far])
-    drop = float(elevation[top] - elevation[far])
-    order = np.argsort(dist)
-    volume = np.cumsum(deposit[order])
-    k = int(np.searchsorted(volume, 0.95 * volume[-1]))
-    result.update(
-        far_node=far,
-        runout_length=length,
-        drop=drop,
-        runout_angle=math.degrees(math.atan2(drop, length)),
-        length_95=float(dist[order][min(k, order.size - 1)]),
-    )
-    return result
 
 
 def run_case(grid, source_mask, source_thickness, rheology, particle_spacing, max_duration,
@@ -157,20 +98,19 @@ def _print_summary(name, description, s, out):
     print(f"  volume balance: {s['volume_balance']}", file=out)
 
 
-def _write_outputs(grid, sph, source_mask, source_thickness, output, name, attrs):
+def _write_outputs(grid, sph, source_mask, source_thickness, output, name, attrs, command):
+    from .io import georeference, write_netcdf
     from .plotting import save_maps
-    from .results import fields_to_dataset, dataset_to_netcdf, run_attrs
+    from .results import fields_to_dataset, run_attrs
 
-    ds = fields_to_dataset(
-        grid,
-        attrs=run_attrs(sph, **attrs),
-        extra={
-            "source_mask": (source_mask, {"long_name": "Nodes of the released mass"}),
-            "source_thickness": (source_thickness, {"units": "m",
-                                                    "long_name": "Released thickness"}),
-        },
-    )
-    nc = dataset_to_netcdf(ds, os.path.join(output, f"{name}.nc"))
+    extra = {
+        "source_mask": (source_mask, {"units": "1", "long_name": "Nodes of the released mass"}),
+        "source_thickness": (source_thickness, {"units": "m",
+                                                "long_name": "Released thickness"}),
+    }
+    nc = write_netcdf(grid, os.path.join(output, f"{name}.nc"), attrs=run_attrs(sph, **attrs),
+                      extra=extra, history=command)
+    ds = georeference(fields_to_dataset(grid, extra={"source_mask": source_mask}), grid)
     pngs = save_maps(ds, output, prefix=f"{name}_", title=attrs.get("title", name))
     return nc, list(pngs.values())
 
@@ -205,7 +145,8 @@ def demo(args, out=None):
                  "runout_length": summary["runout_length"],
                  "runout_angle": summary["runout_angle"],
                  "deposit_threshold": args.deposit_threshold}
-        nc, pngs = _write_outputs(grid, sph, mask, thickness, args.output, name, attrs)
+        nc, pngs = _write_outputs(grid, sph, mask, thickness, args.output, name, attrs,
+                                  "sphflow demo" + (" --quick" if args.quick else ""))
         summary["files"] = [nc] + pngs
         files += summary["files"]
         summaries[name] = summary
@@ -226,96 +167,215 @@ def demo(args, out=None):
     return 0
 
 
-def _load_ascii(path, name, grid=None):
-    from landlab.io import esri_ascii
+RUN_OPTIONS = {
+    # option: (section, key, argparse keywords)
+    "--dem": ("terrain", "dem", {"metavar": "FILE", "help": "terrain elevation (m), ESRI "
+              "ASCII (.asc) or GeoTIFF; its NODATA nodes are closed, its CRS kept"}),
+    "--nodata": ("terrain", "nodata", {"type": float, "metavar": "Z", "help": "a further "
+                 "DEM value to close (the file's own NODATA always is)"}),
+    "--crs": ("terrain", "crs", {"metavar": "CRS", "help": "CRS of a DEM that has none, "
+              'e.g. "EPSG:32610"'}),
+    "--boundary": ("terrain", "boundary", {"choices": ("open", "closed"), "help": "grid "
+                   "edges: open (mass leaving is outflow, the default) or closed (walls)"}),
+    "--source": ("source", "thickness", {"metavar": "FILE", "help": "released vertical "
+                 "thickness (m), a raster on the DEM's grid, > 0 on the source"}),
+    "--source-mask": ("source", "mask", {"metavar": "FILE", "help": "a raster on the DEM's "
+                      "grid, > 0 on the source (with --source or --thickness)"}),
+    "--polygons": ("source", "polygons", {"metavar": "FILE", "help": "release polygons "
+                   "(shapefile, GeoPackage, ...) in the DEM's CRS"}),
+    "--thickness-attribute": ("source", "thickness_attribute", {"metavar": "NAME", "help":
+                              "attribute of the polygons holding their thickness (m)"}),
+    "--thickness": ("source", "thickness", {"type": float, "metavar": "M", "help":
+                    "one thickness (m) for the polygons or the mask"}),
+    "--thickness-factor": ("source", "thickness_factor", {"type": float, "metavar": "F",
+                           "help": "multiply the thickness by F (-1 for a depth stored "
+                                   "as a negative elevation change)"}),
+    "--soil-depth": ("soil", "depth", {"metavar": "FILE", "help": "soil depth raster (m): "
+                     "entrainment's erodible depth"}),
+    "--wetness": ("soil", "wetness", {"metavar": "FILE", "help": "relative wetness raster "
+                  "in [0, 1]: the saturated fraction of the released soil (Frictional)"}),
+    "--rheology": ("rheology", "law", {"choices": ("Frictional", "Bingham", "Voellmy"),
+                   "help": "the basal law (default Frictional)"}),
+    "--tan-phi": ("rheology", "tan_phi", {"type": float, "help": "Frictional: tangent of "
+                  "the friction angle (default 0.4)"}),
+    "--tan-delta": ("rheology", "tan_delta", {"type": float, "help": "Frictional: tangent "
+                    "of the basal friction angle (default tan_phi)"}),
+    "--pw-rel": ("rheology", "pw_rel", {"type": float, "help": "Frictional: initial basal "
+                 "pore pressure over the effective overburden, 0-1 (default 0)"}),
+    "--hw-rel": ("rheology", "hw_rel", {"type": float, "help": "Frictional: saturated "
+                 "basal layer over the flow depth, 0-1 (default 0)"}),
+    "--b-fact": ("rheology", "b_fact", {"type": float, "help": "Frictional: consolidation "
+                 "factor B_fact, m2/s (default 0: undrained)"}),
+    "--yield-stress": ("rheology", "yield_stress", {"type": float, "help": "Bingham: yield "
+                       "stress, Pa"}),
+    "--viscosity": ("rheology", "viscosity", {"type": float, "help": "Bingham: viscosity, "
+                    "Pa s"}),
+    "--mu": ("rheology", "mu", {"type": float, "help": "Voellmy: friction coefficient"}),
+    "--xi": ("rheology", "xi", {"type": float, "help": "Voellmy: turbulence coefficient, "
+             "m/s2"}),
+    "--spacing": ("run", "particle_spacing", {"type": float, "metavar": "M", "help":
+                  "particle spacing, m (default half the node spacing)"}),
+    "--max-duration": ("run", "max_duration", {"type": float, "metavar": "S", "help":
+                       "stop at this simulated time, s (default 600)"}),
+    "--density": ("run", "density", {"type": float, "help": "mixture density, kg/m3 "
+                  "(default 2000)"}),
+    "--fluid-density": ("run", "fluid_density", {"type": float, "help": "pore fluid "
+                        "density, kg/m3 (default 1000)"}),
+    "--depth-threshold": ("run", "depth_threshold", {"type": float, "metavar": "M", "help":
+                          "flow depth that reaches a node, m (default 0.05)"}),
+    "--rest-speed": ("run", "rest_speed", {"type": float, "metavar": "V", "help": "the "
+                     "event ends once no particle is faster, m/s (default 0.001)"}),
+    "--entrainment-coefficient": ("run", "entrainment_coefficient", {
+        "type": float, "metavar": "E", "help": "erosion coefficient E_s, 1/m (default 0: "
+                                               "none; needs --soil-depth)"}),
+    "--update-topography": ("run", "update_topography", {
+        "action": "store_const", "const": True, "help": "write source, erosion and deposit "
+                                                        "into the terrain afterwards"}),
+    "--source-in-topography": ("run", "source_in_topography", {
+        "action": "store_const", "const": True, "help": "the DEM includes the released "
+                                                        "mass (a pre-failure DEM)"}),
+    "--output-interval": ("run", "output_interval", {"type": float, "metavar": "S", "help":
+                          "seconds between snapshots (time series and animation)"}),
+    "--output": ("output", "directory", {"metavar": "DIR", "help": "output folder "
+                 "(default sphflow_run)"}),
+    "--name": ("output", "name", {"help": "start of the output file names (default run)"}),
+    "--deposit-threshold": ("output", "deposit_threshold", {"type": float, "metavar": "M",
+                            "help": "deposit counted in the runout, m (default 0.1)"}),
+    "--ascii": ("output", "ascii", {"action": "store_const", "const": True, "help": "also "
+                "write one ESRI ASCII grid per field"}),
+    "--no-geotiff": ("output", "geotiff", {"action": "store_const", "const": False, "help":
+                     "no GeoTIFFs"}),
+    "--no-maps": ("output", "maps", {"action": "store_const", "const": False, "help":
+                  "no PNG maps"}),
+}
+"""The options of ``sphflow run``, each the key of the config it sets."""
 
-    with open(path) as stream:
-        return esri_ascii.load(stream, name=name, at="node", out=grid)
+_PATH_KEYS = {("terrain", "dem"), ("source", "mask"), ("source", "polygons"),
+              ("soil", "depth"), ("soil", "wetness"), ("output", "directory")}
+
+
+def _run_overrides(args):
+    overrides = {}
+    for option, (section, key, _) in RUN_OPTIONS.items():
+        value = getattr(args, option[2:].replace("-", "_"))
+        if value is None:
+            continue
+        if (section, key) in _PATH_KEYS or (option == "--source"):
+            value = os.path.abspath(value)
+        if option in ("--source", "--thickness") and key in overrides.get(section, {}):
+            raise ConfigError("give --source (a raster) or --thickness (a number), not both")
+        overrides.setdefault(section, {})[key] = value
+    if args.config is None and "source" in overrides and "polygons" not in overrides["source"] \
+            and "mask" not in overrides["source"] and not isinstance(
+                overrides["source"].get("thickness"), str):
+        raise ConfigError("--thickness needs --polygons or --source-mask")
+    return overrides
 
 
 def run(args, out=None):
     """The ``run`` subcommand; returns the exit status (prints to ``out``, default stdout)."""
     out = sys.stdout if out is None else out
-    grid = _load_ascii(args.dem, "topographic__elevation")
-    _load_ascii(args.source, "source__thickness", grid=grid)
-    z = grid.at_node["topographic__elevation"]
-    grid.set_nodata_nodes_to_closed(z, args.nodata)
-    thickness = np.where(np.isfinite(grid.at_node["source__thickness"]),
-                         grid.at_node["source__thickness"], 0.0)
-    thickness[thickness == args.nodata] = 0.0
-    mask = (thickness > 0.0) & (grid.status_at_node == grid.BC_NODE_IS_CORE)
-    thickness = np.where(mask, thickness, 0.0)
-    if not mask.any():
-        print("error: the source grid has no positive thickness on core nodes", file=sys.stderr)
-        return 2
-    rheology = Frictional(tan_phi=args.tan_phi, tan_delta=args.tan_delta, pw_rel=args.pw_rel,
-                          hw_rel=args.hw_rel, b_fact=args.b_fact)
-    spacing = args.spacing if args.spacing is not None else 0.5 * grid.dx
-    os.makedirs(args.output, exist_ok=True)
-    sph, summary = run_case(grid, mask, thickness, rheology, spacing, args.max_duration,
-                            density=args.density, progress=not args.no_progress,
-                            threshold=args.deposit_threshold)
-    description = (f"tan_phi {args.tan_phi}, pw_rel {args.pw_rel}, hw_rel {args.hw_rel}, "
-                   f"b_fact {args.b_fact}")
-    attrs = {"case": args.name, "title": args.name, "dem": os.path.abspath(args.dem),
-             "particle_spacing": spacing, "density": args.density,
-             "runout_length": summary["runout_length"],
-             "runout_angle": summary["runout_angle"],
-             "deposit_threshold": args.deposit_threshold}
-    nc, pngs = _write_outputs(grid, sph, mask, thickness, args.output, args.name, attrs)
-    _print_summary(args.name, description, summary, out)
-    print(f"wrote {nc} and {len(pngs)} maps", file=out)
-    return 0
+    from .event import Report, run_event
+    from .runconfig import EXAMPLE_RUN_CONFIG, load_run_config
+
+    if args.example:
+        print(EXAMPLE_RUN_CONFIG, end="", file=out)
+        return 0
+    overrides = _run_overrides(args)
+    if args.config is None and "terrain" not in overrides:
+        raise ConfigError("give a CONFIG file, or --dem and a source (sphflow run --example "
+                          "prints a commented config)")
+    if args.config is None:
+        overrides.setdefault("output", {}).setdefault("directory",
+                                                      os.path.abspath("sphflow_run"))
+    config = load_run_config(args.config, overrides)
+    report = Report(out)
+    try:
+        summary = run_event(config, report, progress=not args.no_progress,
+                            command=" ".join(["sphflow", "run"] + (args.argv or [])))
+    finally:
+        report.close()
+    return 0 if math.isfinite(summary["volume_relative_error"]) else 1
 
 
 def hazard(args, out=None):
     """The ``hazard`` subcommand; returns the exit status (prints to ``out``, default stdout)."""
     out = sys.stdout if out is None else out
-    from .hazard.config import EXAMPLE_CONFIG, load_config, run_config, summary_lines
+    from .hazard.config import (
+        EXAMPLE_CONFIG, complete_units, load_config, run_config, summary_lines,
+    )
 
     if args.example:
         print(EXAMPLE_CONFIG, end="", file=out)
         return 0
     if args.config is None:
-        print("error: give a CONFIG file (sphflow hazard --example prints one)",
-              file=sys.stderr)
-        return 2
-    config = load_config(args.config)
+        raise ConfigError("give a CONFIG file (sphflow hazard --example prints one)")
+    try:
+        config = load_config(args.config)
+    except (ValueError, FileNotFoundError) as error:
+        raise ConfigError(str(error)) from None
     if args.serial:
         config.scheduler = "serial"
     start = time.perf_counter()
-    ensemble = run_config(config, progress=not args.no_progress)
+    try:
+        ensemble = run_config(config, progress=not args.no_progress)
+    except ValueError as error:  # the checks before any member runs
+        raise ConfigError(str(error)) from None
     wall = time.perf_counter() - start
     from .hazard.plots import save_hazard_maps
+    from .io import georeference
+    from .outputs import dataset_maps, write_rasters
     from .results import dataset_to_netcdf, netcdf_safe
 
+    command = " ".join(["sphflow", "hazard"] + (args.argv or []))
     ensemble.attrs = netcdf_safe(ensemble.attrs)
+    complete_units(ensemble)
+    georeference(ensemble, config.grid, history=command)
+    os.makedirs(config.output, exist_ok=True)
     files = [dataset_to_netcdf(ensemble, os.path.join(config.output, "ensemble.nc"))]
+    if config.rasters:
+        files += write_rasters(config.grid, dataset_maps(ensemble), config.output,
+                               prefix="hazard_", geotiff=True, ascii=config.ascii)
     if config.maps:
         files += save_hazard_maps(ensemble, config.output)
-    for line in summary_lines(ensemble):
+    lines = summary_lines(ensemble)
+    lines.append(f"wall time {wall:.1f} s; wrote {len(files) + 2} files to {config.output}")
+    for line in lines:
         print(line, file=out)
-    print(f"wall time {wall:.1f} s; wrote {len(files)} files to {config.output}", file=out)
+    summary = {"command": command, "wall_time": wall, "lines": lines,
+               "files": files + [os.path.join(config.output, n)
+                                 for n in ("summary.json", "hazard.log")],
+               **{k: (v.tolist() if hasattr(v, "tolist") else v)
+                  for k, v in ensemble.attrs.items() if k not in ("history",)}}
+    with open(os.path.join(config.output, "summary.json"), "w") as stream:
+        json.dump(summary, stream, indent=2, default=str)
+    with open(os.path.join(config.output, "hazard.log"), "w") as stream:
+        stream.write("\n".join([command] + lines) + "\n")
     return 1 if ensemble.attrs["n_failed"] else 0
 
 
 def build_parser():
+    from . import __version__
+
     parser = argparse.ArgumentParser(
         prog="sphflow",
         description="Depth-integrated SPH runout of flow-like landslides (Pastor et al. 2009).",
     )
+    parser.add_argument("--version", action="version", version=f"sphflow {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--max-duration", type=float, default=300.0,
-                        help="stop a run at this simulated time, s (default 300)")
-    common.add_argument("--deposit-threshold", type=float, default=DEPOSIT_THRESHOLD,
-                        help="deposit thickness counted in the runout length, m (default 0.1)")
     common.add_argument("--no-progress", action="store_true", help="no progress bars")
+    demo_common = argparse.ArgumentParser(add_help=False)
+    demo_common.add_argument("--max-duration", type=float, default=300.0,
+                             help="stop a run at this simulated time, s (default 300)")
+    demo_common.add_argument("--deposit-threshold", type=float, default=DEPOSIT_THRESHOLD,
+                             help="deposit thickness counted in the runout length, m "
+                                  "(default 0.1)")
 
-    p = sub.add_parser("demo", parents=[common],
+    p = sub.add_parser("demo", parents=[common, demo_common],
                        help="synthetic Tuostolo basin, dry (Case 2) and saturated (Case 9)",
-                       description=__doc__.split("``sphflow run``")[0].split("``sphflow demo``")[1],
+                       description=__doc__.split("``sphflow run CONFIG``")[0].split("``sphflow demo``")[1],
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--output", default="sphflow_demo",
                    help="output directory (default sphflow_demo)")
@@ -328,24 +388,20 @@ def build_parser():
                    help="coarse, fast variant (for tests and a first look)")
     p.set_defaults(func=demo)
 
-    p = sub.add_parser("run", parents=[common], help="a run on an ESRI ASCII terrain",
-                       description="Frictional runout on a terrain and source from ESRI ASCII "
-                                   "grids of the same shape.")
-    p.add_argument("--dem", required=True, help="terrain elevation, ESRI ASCII (m)")
-    p.add_argument("--source", required=True,
-                   help="released thickness, ESRI ASCII on the same grid (m, > 0 on the source)")
-    p.add_argument("--nodata", type=float, default=-9999.0,
-                   help="elevation marking closed nodes (default -9999)")
-    p.add_argument("--tan-phi", type=float, default=0.4)
-    p.add_argument("--tan-delta", type=float, default=None)
-    p.add_argument("--pw-rel", type=float, default=0.0)
-    p.add_argument("--hw-rel", type=float, default=0.0)
-    p.add_argument("--b-fact", type=float, default=0.0, help="m2/s")
-    p.add_argument("--density", type=float, default=2000.0, help="kg/m3")
-    p.add_argument("--spacing", type=float, default=None,
-                   help="particle spacing, m (default half the node spacing)")
-    p.add_argument("--name", default="run", help="name of the output files (default run)")
-    p.add_argument("--output", default="sphflow_run", help="output directory")
+    p = sub.add_parser(
+        "run", help="one event from a TOML config or options (DEM, source, rheology)",
+        description="One event: a DEM (ESRI ASCII or GeoTIFF), a source (polygons, a "
+                    "thickness raster or a mask), any rheology and every SPHRunout keyword, "
+                    "from a TOML CONFIG (sphflow run --example prints one) and/or the "
+                    "options below, which set or override single keys. Writes NetCDF, one "
+                    "GeoTIFF per output field, maps, the thalweg profile, snapshots, "
+                    "particles, summary.json and a log. Exit status 2 on a bad input.")
+    p.add_argument("config", nargs="?", help="the TOML config file")
+    p.add_argument("--example", action="store_true",
+                   help="print a commented example config and exit")
+    for option, (_, _, keywords) in RUN_OPTIONS.items():
+        p.add_argument(option, default=None, **keywords)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
     p = sub.add_parser("hazard", help="hazard maps from an ensemble (TOML config)",
@@ -361,9 +417,19 @@ def build_parser():
 
 
 def main(argv=None):
-    """Entry point of the ``sphflow`` console script; returns the exit status."""
+    """Entry point of the ``sphflow`` console script; returns the exit status.
+
+    A fault in the inputs (a missing file, an unknown key, a bad value) ends it with one
+    line on stderr and status 2, as argparse does for a bad option.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    args.argv = argv[1:]
+    try:
+        return args.func(args)
+    except (ConfigError, FileNotFoundError) as error:
+        print(f"sphflow {args.command}: error: {error}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

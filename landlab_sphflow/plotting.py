@@ -76,7 +76,7 @@ def _extent(ds):
 
 
 def plot_field(data, name, ax=None, source_mask=None, contour_interval=50.0, cmap=None,
-               above=None, vmax=None, title=None, label=None):
+               above=None, vmax=None, title=None, label=None, profile=None):
     """Draw ``name`` over the hillshaded terrain on ``ax`` (a new figure if None).
 
     Parameters
@@ -94,6 +94,9 @@ def plot_field(data, name, ax=None, source_mask=None, contour_interval=50.0, cma
     cmap, above, vmax, label, title : optional
         Override the colour map, display threshold, colour scale top, colour bar label
         (units are appended from the variable's attributes) and title.
+    profile : xarray.Dataset, optional
+        A path profile (:func:`landlab_sphflow.analysis.path_profile`) to draw: the
+        thalweg and the runout point.
 
     Returns
     -------
@@ -141,12 +144,18 @@ def plot_field(data, name, ax=None, source_mask=None, contour_interval=50.0, cma
         source_mask = "source_mask"
     if isinstance(source_mask, str):
         source_mask = ds[source_mask].values
+    legend = False
     if source_mask is not None:
         mask = np.asarray(source_mask, dtype=float).reshape(z.shape)
         if mask.any():
             ax.contour(x, y, mask, levels=[0.5], colors="tab:cyan", linewidths=1.2)
             ax.plot([], [], color="tab:cyan", label="source")
-            ax.legend(loc="upper right", fontsize="small", framealpha=0.7)
+            legend = True
+    if profile is not None:
+        draw_path(ax, profile)
+        legend = True
+    if legend:
+        ax.legend(loc="upper right", fontsize="small", framealpha=0.7)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal")
@@ -155,6 +164,132 @@ def plot_field(data, name, ax=None, source_mask=None, contour_interval=50.0, cma
     if title is not None:
         ax.set_title(title)
     return ax
+
+
+def draw_path(ax, profile):
+    """Draw a path profile's thalweg (dashed) and its runout point (a cross) on a map."""
+    ax.plot(profile["x"].values, profile["y"].values, color="w", lw=1.6, ls="--",
+            label="thalweg")
+    ax.plot([profile.attrs["runout_x"]], [profile.attrs["runout_y"]], marker="X", ms=10,
+            color="tab:red", mec="w", ls="none",
+            label=f"runout point (alpha {profile.attrs['travel_angle']:.1f} deg)")
+
+
+def plot_path_profile(profile, ax=None, title=None):
+    """The long profile of a run along its thalweg (see
+    :func:`landlab_sphflow.analysis.path_profile`).
+
+    Terrain, the peak flow surface (terrain + peak depth), the deposit, the energy line of
+    the travel angle from the release's top to the runout point, and the velocity head
+    (terrain + v_peak**2 / 2g); peak speed on a second axis.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The elevation axes (the speed axes is ``ax.right_ax``).
+    """
+    if ax is None:
+        fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+        ax = fig.add_subplot()
+    s = profile["s"].values
+    z = profile["elevation"].values
+    alpha = profile.attrs["travel_angle"]
+    ax.plot(s, z, color="k", lw=1.2, label="terrain (initial)")
+    ax.fill_between(s, z, z + profile["peak_flow_depth"].values, color="tab:blue",
+                    alpha=0.35, lw=0, label="peak flow depth")
+    ax.fill_between(s, z, z + profile["deposit_thickness"].values, color="tab:orange",
+                    alpha=0.8, lw=0, label="deposit")
+    ax.plot(s, profile["energy_line"].values, color="tab:red", lw=1.2,
+            label=f"energy line, alpha = {alpha:.1f} deg")
+    ax.plot(s, profile["velocity_head"].values, color="tab:purple", lw=0.9, ls=":",
+            label="terrain + peak v^2 / 2g")
+    ax.plot([s[-1]], [z[-1]], marker="X", ms=10, color="tab:red", mec="w", ls="none",
+            label=f"runout point, s = {s[-1]:.0f} m")
+    ax.set_xlabel("distance along the thalweg, s (m)")
+    ax.set_ylabel("elevation (m)")
+    right = ax.twinx()
+    right.plot(s, profile["peak_velocity"].values, color="tab:green", lw=1.0)
+    right.set_ylabel("peak speed (m/s)", color="tab:green")
+    right.tick_params(axis="y", colors="tab:green")
+    ax.right_ax = right
+    ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
+    ax.set_title(title or f"Path profile: travel angle {alpha:.1f} deg over "
+                          f"{s[-1]:.0f} m, drop {profile.attrs['drop']:.0f} m")
+    return ax
+
+
+def save_animation(snapshots, grid, path, field="flow_depth", fps=8, dpi=80, vmax=None,
+                   title=None):
+    """Write an animation of the snapshots (:attr:`SPHRunout.snapshots`) over the terrain.
+
+    A GIF (matplotlib's PillowWriter) for a ``.gif`` path; any other extension goes to
+    ffmpeg (matplotlib's FFMpegWriter, which needs ffmpeg installed).
+
+    Parameters
+    ----------
+    snapshots : xarray.Dataset
+        On ``(time, y, x)``.
+    grid : RasterModelGrid
+        The run's grid (its ``topographic__elevation`` is the backdrop).
+    path : str or path
+    field : {"flow_depth", "flow_speed"}
+    fps, dpi : optional
+        Frames per second and resolution.
+    vmax : float, optional
+        Top of the colour scale; default the field's largest value over all frames.
+
+    Returns
+    -------
+    str
+        The path written.
+    """
+    from matplotlib import animation
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    style = FIELD_STYLES[f"runout__{field}"]
+    x, y = snapshots["x"].values, snapshots["y"].values
+    xs = np.asarray(grid.x_of_node).reshape(grid.shape)[0]
+    ys = np.asarray(grid.y_of_node).reshape(grid.shape)[:, 0]
+    cols = np.searchsorted(xs, x[[0, -1]] - 1e-6 * grid.dx)
+    rows = np.searchsorted(ys, y[[0, -1]] - 1e-6 * grid.dy)
+    z = np.asarray(grid.at_node["topographic__elevation"], dtype=float).reshape(grid.shape)
+    z = z[rows[0]:rows[1] + 1, cols[0]:cols[1] + 1]
+    values = snapshots[field].values
+    top = float(np.nanmax(values)) if vmax is None else float(vmax)
+    extent = (x[0] - 0.5 * grid.dx, x[-1] + 0.5 * grid.dx,
+              y[0] - 0.5 * grid.dy, y[-1] + 0.5 * grid.dy)
+    aspect = (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)
+    fig = Figure(figsize=(8.0, max(2.5, min(6.5 * aspect + 1.0, 8.0))), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.imshow(hillshade(np.where(np.isfinite(z), z, np.nanmin(z)), grid.dx, grid.dy),
+              cmap="gray", vmin=-0.6, vmax=1.1, origin="lower", extent=extent,
+              interpolation="nearest")
+    image = ax.imshow(np.ma.masked_less_equal(values[0], style["above"] or 0.0),
+                      cmap=style["cmap"], norm=colors.Normalize(0.0, top if top > 0 else 1.0),
+                      origin="lower", extent=extent, interpolation="nearest", alpha=0.9)
+    units = snapshots[field].attrs.get("units", "")
+    fig.colorbar(image, ax=ax, label=f"{style['label']} ({units})", shrink=0.9, pad=0.01)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+    times = snapshots["time"].values
+    heading = title or style["label"]
+
+    def frame(k):
+        image.set_data(np.ma.masked_less_equal(values[k], style["above"] or 0.0))
+        ax.set_title(f"{heading}, t = {times[k]:.1f} s")
+        return (image,)
+
+    movie = animation.FuncAnimation(fig, frame, frames=len(times), blit=False)
+    path = os.fspath(path)
+    directory = os.path.dirname(path)
+    if directory:
+        os.makedirs(directory, exist_ok=True)
+    writer = (animation.PillowWriter(fps=fps) if path.lower().endswith(".gif")
+              else animation.FFMpegWriter(fps=fps))
+    movie.save(path, writer=writer, dpi=dpi)
+    return path
 
 
 def save_map(data, name, path, source_mask=None, title=None, dpi=150, **kwargs):
@@ -178,7 +313,7 @@ def save_map(data, name, path, source_mask=None, title=None, dpi=150, **kwargs):
 
 
 def save_maps(data, output_dir, prefix="", source_mask=None, title=None, names=MAP_FIELDS,
-              dpi=150):
+              dpi=150, profile=None):
     """Save the deposit thickness, peak velocity and arrival time maps as PNGs.
 
     Parameters
@@ -191,6 +326,8 @@ def save_maps(data, output_dir, prefix="", source_mask=None, title=None, names=M
         Source nodes to outline (see :func:`plot_field`).
     title : str, optional
         Start of each map's title (the field's name follows).
+    profile : xarray.Dataset, optional
+        A path profile to draw on each map (see :func:`plot_field`).
 
     Returns
     -------
@@ -205,5 +342,6 @@ def save_maps(data, output_dir, prefix="", source_mask=None, title=None, names=M
         full_title = label if title is None else f"{title}: {label.lower()}"
         paths[name] = save_map(ds, name, os.path.join(os.fspath(output_dir),
                                                       f"{prefix}{short}.png"),
-                               source_mask=source_mask, title=full_title, dpi=dpi)
+                               source_mask=source_mask, title=full_title, dpi=dpi,
+                               profile=profile)
     return paths

@@ -2,20 +2,25 @@
 
 :data:`EXAMPLE_CONFIG` is a complete, commented file (``sphflow hazard --example`` prints
 it). Paths in a file are relative to the file's own directory. Every key is checked before
-anything runs: an unknown key, a missing one or a bad value raises a ValueError naming it.
+anything runs: an unknown key, a missing one or a value of the wrong type raises a
+:class:`~landlab_sphflow.config_inputs.ConfigError` (a ValueError) naming it.
 """
 import math
 import os
-import tomllib
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..config_inputs import (
+    ConfigError, boolean, check_keys, file_path, load_dem, load_layer, number, read_toml,
+    text,
+)
 from .members import SourceScenario
 from .reductions import HazardReductions, IntensityThresholds
 from .runner import RUN_SETTINGS
 from .sampling import (
     TABLE_I,
+    TEXT_COLUMNS,
     Choice,
     LogUniform,
     Normal,
@@ -28,15 +33,16 @@ EXAMPLE_CONFIG = """\
 # sphflow hazard: an ensemble on the synthetic Tuostolo basin (landlab_sphflow.examples)
 
 [terrain]
-example = "tuostolo_basin"   # the demo basin; or dem = "dem.asc" (ESRI ASCII, m)
+example = "tuostolo_basin"   # the demo basin; or dem = "dem.asc" (ESRI ASCII or GeoTIFF, m)
 spacing = 20.0               # node spacing of the example basin (m)
-# dem = "dem.asc"
-# nodata = -9999.0           # DEM value of closed nodes
+# dem = "dem.asc"            # its NODATA nodes are closed, its CRS kept
+# nodata = -9999.0           # a further DEM value to close
+# crs = "EPSG:32610"         # the CRS of a DEM that has none
 
 [[sources]]                  # one table per source scenario
 name = "both gullies"
 example = true               # the example basin's source; or thickness = "source.asc"
-# thickness = "source.asc"   # ESRI ASCII thickness (m), > 0 on the source nodes
+# thickness = "source.asc"   # thickness raster (m), > 0 on the source, on the DEM's grid
 
 [run]                        # SPHRunout keywords shared by every member
 particle_spacing = 10.0      # m
@@ -80,18 +86,21 @@ scheduler = "local"          # "local" (a LocalCluster), "serial", or an address
 # workers = 2                # LocalCluster processes (default: one per CPU)
 retries = 2                  # further tries of a failing member
 store = "hazard_store"       # one file per finished member; run again to resume
-output = "hazard_output"     # ensemble.nc and the PNG maps go here
-maps = true
+output = "hazard_output"     # ensemble.nc, the maps, summary.json and a log go here
+maps = true                  # PNG maps
+rasters = true               # one GeoTIFF per map, on the DEM's grid
+ascii = false                # and one ESRI ASCII grid per map
 """
 
 _SECTIONS = {
-    "terrain": {"example", "spacing", "dem", "nodata"},
+    "terrain": {"example", "spacing", "dem", "nodata", "crs"},
     "run": set(RUN_SETTINGS),
     "parameters": {"method", "n_members", "seed", "distributions", "rows"},
     "hazard": {"depth_thresholds", "velocity_thresholds", "flux_thresholds",
                "deposit_thresholds", "quantiles", "arrival_quantiles", "intensity",
                "intensity_quantile"},
-    "execution": {"scheduler", "workers", "retries", "store", "output", "maps"},
+    "execution": {"scheduler", "workers", "retries", "store", "output", "maps", "rasters",
+                  "ascii"},
 }
 _SOURCE_KEYS = {"name", "example", "thickness"}
 _DISTRIBUTIONS = {"uniform": Uniform, "loguniform": LogUniform, "normal": Normal,
@@ -113,39 +122,41 @@ class HazardConfig:
     store: str | None
     output: str
     maps: bool
+    rasters: bool = True
+    ascii: bool = False
 
 
-def _unknown(where, given, allowed):
-    extra = sorted(set(given) - set(allowed))
-    if extra:
-        raise ValueError(f"config [{where}]: unknown key(s) {', '.join(extra)}; valid keys: "
-                         f"{', '.join(sorted(allowed))}")
+_unknown = check_keys
 
 
 def _path(base, value, key):
     if not isinstance(value, str) or not value:
-        raise ValueError(f"config {key} must be a file path (text), got {value!r}")
+        raise ConfigError(f"config {key} must be a file path (text), got {value!r}")
     return value if os.path.isabs(value) else os.path.join(base, value)
 
 
 def _distribution(name, spec):
+    where = "parameters.distributions"
+    numeric = name not in TEXT_COLUMNS
     if isinstance(spec, (int, float, str)) and not isinstance(spec, bool):
-        return spec
+        return number(where, name, spec) if numeric else text(where, name, spec)
     if not (isinstance(spec, dict) and len(spec) == 1 and next(iter(spec)) in _DISTRIBUTIONS):
-        raise ValueError(
+        raise ConfigError(
             f"config [parameters.distributions] {name}: expected a fixed value or one of "
             f"{{{', '.join(f'{k} = [...]' for k in _DISTRIBUTIONS)}}}, got {spec!r}"
         )
     kind, values = next(iter(spec.items()))
     if not isinstance(values, list):
-        raise ValueError(f"config [parameters.distributions] {name}: {kind} takes a list, "
-                         f"got {values!r}")
+        raise ConfigError(f"config [parameters.distributions] {name}: {kind} takes a list, "
+                          f"got {values!r}")
+    if numeric or kind != "choice":
+        values = [number(where, f"{name} {kind}", v) for v in values]
     try:
         if kind == "choice":
             return Choice(tuple(values))
         return _DISTRIBUTIONS[kind](*values)
     except (TypeError, ValueError) as error:
-        raise ValueError(f"config [parameters.distributions] {name}: {error}") from None
+        raise ConfigError(f"config [parameters.distributions] {name}: {error}") from None
 
 
 def _terrain(section, base):
@@ -153,50 +164,51 @@ def _terrain(section, base):
 
     _unknown("terrain", section, _SECTIONS["terrain"])
     if ("example" in section) == ("dem" in section):
-        raise ValueError("config [terrain]: give either example = \"tuostolo_basin\" or dem")
+        raise ConfigError("config [terrain]: give either example = \"tuostolo_basin\" or dem")
     if "example" in section:
-        if section["example"] != "tuostolo_basin":
-            raise ValueError("config [terrain] example must be \"tuostolo_basin\", got "
-                             f"{section['example']!r}")
-        grid, mask, thickness = tuostolo_basin(spacing=section.get("spacing", 5.0))
+        text("terrain", "example", section["example"], ("tuostolo_basin",))
+        for key in ("nodata", "crs"):
+            if key in section:
+                raise ConfigError(f"config [terrain] {key} is for a dem, not the example")
+        spacing = number("terrain", "spacing", section.get("spacing", 5.0), low=0.0,
+                         low_open=True)
+        grid, mask, thickness = tuostolo_basin(spacing=spacing)
         return grid, (mask, thickness)
-    from ..cli import _load_ascii
-
     if "spacing" in section:
-        raise ValueError("config [terrain]: spacing is for the example basin; a DEM has its own")
-    grid = _load_ascii(_path(base, section["dem"], "[terrain] dem"), "topographic__elevation")
-    grid.set_nodata_nodes_to_closed(grid.at_node["topographic__elevation"],
-                                    float(section.get("nodata", -9999.0)))
+        raise ConfigError("config [terrain]: spacing is for the example basin; a DEM has its own")
+    nodata = section.get("nodata")
+    crs = section.get("crs")
+    grid = load_dem(file_path(base, "terrain", "dem", section["dem"]), "terrain",
+                    nodata=None if nodata is None else number("terrain", "nodata", nodata),
+                    crs=None if crs is None else text("terrain", "crs", crs))
     return grid, None
 
 
 def _sources(items, grid, example_source, base):
     if not isinstance(items, list) or not items:
-        raise ValueError("config: needs at least one [[sources]] table")
+        raise ConfigError("config: needs at least one [[sources]] table")
     scenarios = []
     for k, item in enumerate(items):
         _unknown(f"sources {k}", item, _SOURCE_KEYS)
-        name = str(item.get("name", f"source {k}"))
-        if bool(item.get("example", False)) == ("thickness" in item):
-            raise ValueError(f"config [[sources]] {name!r}: give either example = true or "
-                             "thickness")
-        if item.get("example", False):
+        name = text(f"sources {k}", "name", item.get("name", f"source {k}"))
+        where = f"[sources] {name!r}"
+        example = boolean(where, "example", item.get("example", False))
+        if example == ("thickness" in item):
+            raise ConfigError(f"config [[sources]] {name!r}: give either example = true or "
+                              "thickness")
+        if example:
             if example_source is None:
-                raise ValueError(f"config [[sources]] {name!r}: example = true needs the "
-                                 "example terrain")
+                raise ConfigError(f"config [[sources]] {name!r}: example = true needs the "
+                                  "example terrain")
             scenarios.append(SourceScenario(name, *example_source))
             continue
-        from ..cli import _load_ascii
-
-        path = _path(base, item["thickness"], f"[[sources]] {name!r} thickness")
-        values = _load_ascii(path, "source__thickness").at_node["source__thickness"]
-        if values.shape != (grid.number_of_nodes,):
-            raise ValueError(f"config [[sources]] {name!r}: {path} does not match the terrain "
-                             "grid")
+        path = file_path(base, where, "thickness", item["thickness"])
+        values = load_layer(path, grid, "source__thickness", where, "thickness")
         values = np.where(np.isfinite(values) & (values > 0.0), values, 0.0)
         mask = (values > 0.0) & (grid.status_at_node == grid.BC_NODE_IS_CORE)
         if not mask.any():
-            raise ValueError(f"config [[sources]] {name!r}: no positive thickness on core nodes")
+            raise ConfigError(f"config [[sources]] {name!r}: no positive thickness on core "
+                              "nodes")
         scenarios.append(SourceScenario(name, mask, np.where(mask, values, 0.0)))
     return scenarios
 
@@ -209,35 +221,48 @@ def _parameters(section):
         if rows == "TABLE_I":
             rows = TABLE_I
         if not isinstance(rows, (list, tuple)) or not rows:
-            raise ValueError("config [parameters]: method = \"table\" needs rows = \"TABLE_I\" "
+            raise ConfigError("config [parameters]: method = \"table\" needs rows = \"TABLE_I\" "
                              "or [[parameters.rows]] tables")
         return parameter_table(rows)
     if method not in ("lhs", "random"):
-        raise ValueError(f"config [parameters] method must be \"lhs\", \"random\" or "
+        raise ConfigError(f"config [parameters] method must be \"lhs\", \"random\" or "
                          f"\"table\", got {method!r}")
     distributions = section.get("distributions")
     if not isinstance(distributions, dict) or not distributions:
-        raise ValueError("config [parameters.distributions] must name at least one parameter")
+        raise ConfigError("config [parameters.distributions] must name at least one parameter")
     if "n_members" not in section:
-        raise ValueError("config [parameters]: n_members is required with a sampled table")
+        raise ConfigError("config [parameters]: n_members is required with a sampled table")
+    n_members = number("parameters", "n_members", section["n_members"], low=1, integer=True)
+    seed = section.get("seed")
+    if seed is not None:
+        seed = number("parameters", "seed", seed, low=0, integer=True)
     return sample_parameters(
-        section["n_members"],
+        n_members,
         {name: _distribution(name, spec) for name, spec in distributions.items()},
-        method=method, seed=section.get("seed"),
+        method=method, seed=seed,
     )
 
 
 def _reductions(section):
     _unknown("hazard", section, _SECTIONS["hazard"])
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in section.items()
-              if k != "intensity"}
+    kwargs = {}
+    for key, value in section.items():
+        if key == "intensity":
+            continue
+        if key == "intensity_quantile":
+            kwargs[key] = number("hazard", key, value, low=0.0, high=1.0)
+        elif not isinstance(value, list):
+            raise ConfigError(f"config [hazard] {key} must be a list of numbers, got {value!r}")
+        else:
+            kwargs[key] = tuple(number("hazard", key, v) for v in value)
     intensity = section.get("intensity", {})
     _unknown("hazard.intensity", intensity, {
         "high_depth", "high_flux", "medium_depth", "medium_flux", "low_depth"})
+    intensity = {k: number("hazard.intensity", k, v) for k, v in intensity.items()}
     try:
         return HazardReductions(intensity=IntensityThresholds(**intensity), **kwargs)
     except (TypeError, ValueError) as error:
-        raise ValueError(f"config [hazard]: {error}") from None
+        raise ConfigError(f"config [hazard]: {error}") from None
 
 
 def load_config(path_or_text):
@@ -255,46 +280,35 @@ def load_config(path_or_text):
     >>> load_config(EXAMPLE_CONFIG.replace("retries = 2", "retry = 2"))
     Traceback (most recent call last):
     ...
-    ValueError: config [execution]: unknown key(s) retry; valid keys: maps, output, retries, scheduler, store, workers
+    landlab_sphflow.config_inputs.ConfigError: config [execution]: unknown key(s) retry; valid keys: ascii, maps, output, rasters, retries, scheduler, store, workers
     """
-    text = os.fspath(path_or_text)
-    if "\n" in text or not os.path.exists(text):
-        if "\n" not in text:
-            raise ValueError(f"config file not found: {text}")
-        base = os.getcwd()
-    else:
-        base = os.path.dirname(os.path.abspath(text))
-        with open(text, "rb") as stream:
-            text = stream.read().decode()
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"config is not valid TOML: {error}") from None
+    data, base = read_toml(path_or_text)
     _unknown("top level", data, set(_SECTIONS) | {"sources"})
     for name in ("terrain", "parameters"):
         if name not in data:
-            raise ValueError(f"config: the [{name}] section is required")
+            raise ConfigError(f"config: the [{name}] section is required")
     grid, example_source = _terrain(data["terrain"], base)
     scenarios = _sources(data.get("sources"), grid, example_source, base)
     run = data.get("run", {})
     _unknown("run", run, _SECTIONS["run"])
+    run = {key: number("run", key, value) for key, value in run.items()}
     execution = data.get("execution", {})
     _unknown("execution", execution, _SECTIONS["execution"])
-    scheduler = execution.get("scheduler", "local")
-    if not isinstance(scheduler, str):
-        raise ValueError(f"config [execution] scheduler must be text, got {scheduler!r}")
+    scheduler = text("execution", "scheduler", execution.get("scheduler", "local"))
     workers = execution.get("workers")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise ValueError(f"config [execution] workers must be an integer >= 1, got {workers!r}")
+    if workers is not None:
+        workers = number("execution", "workers", workers, low=1, integer=True)
+    retries = number("execution", "retries", execution.get("retries", 2), low=0, integer=True)
+    flags = {key: boolean("execution", key, execution.get(key, default))
+             for key, default in (("maps", True), ("rasters", True), ("ascii", False))}
     store = execution.get("store")
     return HazardConfig(
         grid=grid, scenarios=scenarios, parameters=_parameters(data["parameters"]),
-        run_settings=dict(run), reductions=_reductions(data.get("hazard", {})),
-        scheduler=scheduler, workers=workers, retries=execution.get("retries", 2),
+        run_settings=run, reductions=_reductions(data.get("hazard", {})),
+        scheduler=scheduler, workers=workers, retries=retries,
         store=None if store is None else _path(base, store, "[execution] store"),
         output=_path(base, execution.get("output", "hazard_output"), "[execution] output"),
-        maps=bool(execution.get("maps", True)),
+        **flags,
     )
 
 
@@ -329,3 +343,34 @@ def summary_lines(ensemble):
     if wall.size and not math.isnan(float(np.nansum(wall))):
         lines.append(f"compute time of the members run now or before: {np.nansum(wall):.1f} s")
     return lines
+
+
+UNITS = {
+    "runout_length": "m", "runout_angle": "degree", "length_95": "m",
+    "volume_initial": "m**3", "volume_deposited": "m**3", "volume_outflow": "m**3",
+    "volume_relative_error": "1", "n_particles": "1", "n_steps": "1", "elapsed_time": "s",
+    "at_rest": "1", "wall_time": "s", "member": "1", "quantile": "1",
+    "arrival_quantile": "1", "source_mask": "1", "topographic__elevation": "m",
+    "intensity__class": "1",
+    "parameter__tan_phi": "1", "parameter__tan_delta": "1", "parameter__pw_rel": "1",
+    "parameter__hw_rel": "1", "parameter__b_fact": "m**2/s", "parameter__density": "kg/m**3",
+    "parameter__fluid_density": "kg/m**3", "parameter__volume_factor": "1",
+    "parameter__yield_stress": "Pa", "parameter__viscosity": "Pa s", "parameter__mu": "1",
+    "parameter__xi": "m/s**2",
+}
+"""Units of the ensemble's variables that the runner leaves without (CF: "1" for a
+fraction, a count or a ratio)."""
+
+
+def complete_units(ensemble):
+    """Give every numeric variable and coordinate of an ensemble its units (in place):
+    probabilities (``exceedance__*``, ``probability__*``) "1", the rest from
+    :data:`UNITS`; variables that already have units keep them."""
+    for name, var in ensemble.variables.items():
+        if var.dtype.kind not in "biuf" or "units" in var.attrs:
+            continue
+        if name.startswith(("exceedance__", "probability__")):
+            var.attrs["units"] = "1"
+        elif name in UNITS:
+            var.attrs["units"] = UNITS[name]
+    return ensemble

@@ -14,7 +14,7 @@ import numpy as np
 import xarray as xr
 from landlab import RasterModelGrid
 
-from ..cli import runout_metrics
+from ..analysis import runout_metrics
 from ..component import SPHRunout
 from .sampling import (
     run_keywords,

@@ -9,7 +9,7 @@ from ..results import (
 from ..results import read_netcdf as read_netcdf_dataset
 from .common import (
     GRID_MAPPING_NAME, crs_to_wkt, existing_file, field_names, grid_crs, output_path,
-    set_crs, west_north_edges,
+    set_crs,
 )
 
 
@@ -41,7 +41,8 @@ def georeference(ds, grid, crs=None, closed_as_nodata=True, history=None):
     Parameters
     ----------
     ds : xarray.Dataset
-        On dims ``(..., y, x)`` matching ``grid.shape``.
+        On dims ``(..., y, x)``: the grid's nodes, or a window of them (the ``x`` and
+        ``y`` coordinates say which, e.g. :attr:`SPHRunout.snapshots`).
     grid : RasterModelGrid
         Its closed nodes and CRS (:func:`grid_crs`).
     crs : str or int, optional
@@ -60,6 +61,13 @@ def georeference(ds, grid, crs=None, closed_as_nodata=True, history=None):
 
     crs_wkt = crs_to_wkt(crs) if crs is not None else grid_crs(grid)
     closed = (grid.status_at_node == grid.BC_NODE_IS_CLOSED).reshape(grid.shape)
+    col = int(round((float(ds["x"].values[0]) - grid.xy_of_lower_left[0]) / grid.dx))
+    row = int(round((float(ds["y"].values[0]) - grid.xy_of_lower_left[1]) / grid.dy))
+    closed = closed[row:row + ds.sizes["y"], col:col + ds.sizes["x"]]
+    if closed.shape != (ds.sizes["y"], ds.sizes["x"]):
+        raise ValueError(f"the dataset's x and y ({ds.sizes['y']} x {ds.sizes['x']} from "
+                         f"({float(ds['x'][0])}, {float(ds['y'][0])})) are not nodes of the "
+                         "grid")
     gridded = [name for name, var in ds.data_vars.items() if var.dims[-2:] == ("y", "x")]
     for name in gridded:
         if closed_as_nodata and ds[name].dtype.kind == "f" and closed.any():
@@ -69,7 +77,8 @@ def georeference(ds, grid, crs=None, closed_as_nodata=True, history=None):
     ds["x"].attrs["standard_name"] = "projection_x_coordinate"
     ds["y"].attrs["standard_name"] = "projection_y_coordinate"
     if crs_wkt:
-        west, north = west_north_edges(grid)
+        west = float(ds["x"].values[0]) - 0.5 * grid.dx
+        north = float(ds["y"].values[-1]) + 0.5 * grid.dy
         geotransform = f"{west} {grid.dx} 0 {north} 0 {-grid.dy}"
         ds[GRID_MAPPING_NAME] = ((), np.int32(0), {"crs_wkt": crs_wkt, "spatial_ref": crs_wkt,
                                                    "GeoTransform": geotransform})
