@@ -89,6 +89,9 @@ def run_event(config, report, progress=True, command="sphflow run"):
     grid = config.grid
     out = config.output
     elevation = np.array(grid.at_node["topographic__elevation"], dtype=float)
+    # the surface the flow starts on: a pre-failure DEM less the released mass
+    basal = (elevation - config.source_thickness
+             if config.keywords.get("source_in_topography") else elevation)
     for note in config.notes:
         report(f"note: {note}")
     notice = compile_notice()
@@ -103,12 +106,13 @@ def run_event(config, report, progress=True, command="sphflow run"):
     files = []
     if isinstance(report, Report):
         files.append(report.open(os.path.join(out.directory, f"{name}.log")))
-    report(f"{command}: {sph.n_particles} particles, grid {grid.shape[0]} x {grid.shape[1]} "
+    report(f"{command}")
+    report(f"run {name!r}: {sph.n_particles} particles, grid {grid.shape[0]} x {grid.shape[1]} "
            f"at {grid.dx:g} m, rheology {type(sph.rheology).__name__}")
     start = time.perf_counter()
     sph.run_one_step()
     wall = time.perf_counter() - start
-    metrics = runout_metrics(grid, elevation, config.source_mask,
+    metrics = runout_metrics(grid, basal, config.source_mask,
                              threshold=out.deposit_threshold)
     balance = sph.volume_balance
     summary = {
@@ -146,7 +150,7 @@ def run_event(config, report, progress=True, command="sphflow run"):
     profile = None
     if out.path or out.maps:
         try:
-            profile = path_profile(grid, elevation, config.source_mask,
+            profile = path_profile(grid, basal, config.source_mask,
                                    threshold=out.deposit_threshold)
         except ValueError as error:
             report(f"note: no path profile: {error}")

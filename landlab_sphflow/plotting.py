@@ -22,7 +22,7 @@ FIELD_STYLES = {
     "runout__peak_flow_depth": {"label": "Peak flow depth", "cmap": "YlGnBu", "above": 0.05},
     "runout__peak_momentum_flux": {"label": "Peak momentum flux", "cmap": "inferno",
                                    "above": 0.0},
-    "runout__flow_depth": {"label": "Flow depth", "cmap": "YlGnBu", "above": 0.0},
+    "runout__flow_depth": {"label": "Flow depth", "cmap": "YlGnBu", "above": 0.05},
     "runout__flow_speed": {"label": "Flow speed", "cmap": "plasma", "above": 0.0},
     "topographic__elevation": {"label": "Elevation", "cmap": "terrain", "above": None},
 }
