@@ -1,4 +1,5 @@
 """SPHRunout: the Landlab component (Landlab glue only)."""
+import numbers
 
 import numpy as np
 from landlab import Component, RasterModelGrid
@@ -228,6 +229,10 @@ class SPHRunout(Component):
             )
         soil_field = read_soil_field(grid, erodible_depth, coefficient > 0.0)
         if output_interval is not None:
+            if isinstance(output_interval, bool) or not isinstance(output_interval,
+                                                                   numbers.Real):
+                raise ValueError(f"output_interval must be a number of seconds or None, "
+                                 f"got {output_interval!r}")
             output_interval = positive("output_interval", output_interval)
 
         kind = node_kinds(grid)

@@ -30,6 +30,7 @@ class SnapshotRecorder:
         self.interval = float(interval)
         self._frames = []
         self._taken = 0  # snapshots on the interval's times so far
+        self._ended = False  # the frame of the mass at rest (or gone) is taken
 
     @property
     def next_time(self):
@@ -61,6 +62,10 @@ class SnapshotRecorder:
         """
         while sim.time < t_end:
             if sim.at_rest and sim.n_steps > 0 or not sim.state.live.any():
+                if not self._ended:  # the last frame: the deposit (or nothing left)
+                    if self._frames[-1][0] < sim.time:
+                        self.record(sim)
+                    self._ended = True
                 sim.run(t_end, progress=progress, stop_at_rest=stop_at_rest)
                 return
             # whole chunks while the snapshot is many steps away (the step size changes
@@ -72,8 +77,7 @@ class SnapshotRecorder:
             if sim.time >= self.next_time:
                 self.record(sim)
                 self._taken = math.floor(sim.time / self.interval) + 1
-            elif taken == 0:  # came to rest in a whole-event run: the last frame
-                self.record(sim)
+            elif taken == 0:
                 return
 
     def to_dataset(self, grid):

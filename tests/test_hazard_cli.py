@@ -85,3 +85,110 @@ def test_bad_config_raises_naming_the_key(tmp_path, old, new, message):
     with pytest.raises(ValueError, match=message):
         load_config(path)
     assert not (tmp_path / "hazard_store").exists()
+
+
+def _dem_config(tmp_path, source_grid=None):
+    """The coarse example basin as a GeoTIFF DEM (EPSG:32610, a NODATA corner) and an ESRI
+    ASCII source raster."""
+    rasterio = pytest.importorskip("rasterio")
+    from landlab_sphflow.examples import tuostolo_basin
+    from landlab_sphflow.io import write_esri_ascii, write_geotiff
+
+    grid, mask, thickness = tuostolo_basin(spacing=40.0)
+    grid.grid_mapping = {"name": "spatial_ref",
+                         "crs_wkt": rasterio.crs.CRS.from_epsg(32610).to_wkt()}
+    corner = (grid.x_of_node < 100.0) & (grid.y_of_node < 100.0)
+    assert not (corner & mask).any()
+    grid.status_at_node[corner] = grid.BC_NODE_IS_CLOSED
+    write_geotiff(grid, tmp_path / "dem.tif", names=["topographic__elevation"],
+                  nodata=-3.4028234663852886e38)
+    source = source_grid if source_grid is not None else grid
+    source.add_field("h", np.where(mask, thickness, 0.0), at="node", clobber=True)
+    write_esri_ascii(source, tmp_path / "source.asc", "h")
+    text = coarse_config(tmp_path).read_text()
+    text = text.replace('example = "tuostolo_basin"', 'dem = "dem.tif"')
+    text = text.replace("spacing = 40.0 ", "# ")
+    text = text.replace("example = true ", 'thickness = "source.asc" ')
+    path = tmp_path / "dem_hazard.toml"
+    path.write_text(text)
+    return path, corner.reshape(grid.shape)
+
+
+def test_hazard_outputs_are_georeferenced_with_units(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    import xarray as xr
+
+    path, corner = _dem_config(tmp_path)
+    status, text = sphflow("hazard", str(path), "--serial", "--no-progress")
+    assert status == 0, text
+    output = tmp_path / "hazard_output"
+    with xr.open_dataset(output / "ensemble.nc") as ens:
+        assert ens.attrs["Conventions"].startswith("CF-") and "sphflow hazard" in ens.attrs[
+            "history"]
+        assert rasterio.crs.CRS.from_wkt(ens["spatial_ref"].attrs["crs_wkt"]).to_epsg() == 32610
+        for name, var in ens.variables.items():
+            if var.dtype.kind in "biuf" and name != "spatial_ref":
+                assert var.attrs.get("units"), name
+        assert ens["exceedance__peak_flow_depth"].attrs["units"] == "1"
+        assert ens["probability__reached"].attrs["units"] == "1"
+        p = ens["probability__reached"].values
+        assert np.isnan(p[corner]).all() and np.isfinite(p[~corner]).all()
+        assert np.isnan(ens["topographic__elevation"].values[corner]).all()
+        assert np.isnan(ens["runout__peak_flow_depth"].values[:, corner]).all()
+    with rasterio.open(output / "hazard_probability__reached.tif") as src:
+        assert src.crs.to_epsg() == 32610 and np.isnan(src.nodata)
+        np.testing.assert_array_equal(np.flipud(src.read(1)), p)
+    tif = output / "hazard_exceedance__peak_flow_depth_peak_flow_depth_threshold0.5.tif"
+    assert tif.exists()
+    summary = __import__("json").loads((output / "summary.json").read_text())
+    assert summary["n_members"] == 3 and (output / "hazard.log").exists()
+
+
+def test_hazard_source_off_the_dem_is_rejected(tmp_path):
+    from landlab import RasterModelGrid
+
+    from landlab_sphflow.examples import tuostolo_basin
+
+    grid = tuostolo_basin(spacing=40.0)[0]
+    shifted = RasterModelGrid(grid.shape, xy_spacing=40.0,
+                              xy_of_lower_left=(grid.xy_of_lower_left[0] + 5000.0,
+                                                grid.xy_of_lower_left[1]))
+    path, _ = _dem_config(tmp_path, source_grid=shifted)
+    with pytest.raises(ValueError, match="lower-left"):
+        load_config(path)
+    status, err = sphflow_err("hazard", str(path), "--serial")
+    assert status == 2 and err.count("\n") == 1 and "lower-left" in err
+
+
+def sphflow_err(*argv):
+    stream = io.StringIO()
+    with contextlib.redirect_stderr(stream), contextlib.redirect_stdout(io.StringIO()):
+        status = cli.main(list(argv))
+    return status, stream.getvalue()
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ("maps = true", 'maps = "false"', r"\[execution\] maps must be true or false"),
+    ("retries = 2", 'retries = "2"', r"\[execution\] retries must be an integer"),
+    ("n_members = 16", "n_members = 2.5", r"\[parameters\] n_members must be an integer"),
+    ("particle_spacing = 10.0", 'particle_spacing = "10"', "particle_spacing must be a number"),
+    ("tan_phi = {uniform = [0.3, 0.5]}", 'tan_phi = {uniform = ["0.3", 0.5]}',
+     "tan_phi uniform must be a number"),
+    ("hw_rel = 0.25", 'hw_rel = "0.25"', "hw_rel must be a number"),
+    ("depth_thresholds = [0.1, 0.5, 1.0]", "depth_thresholds = 0.1", "must be a list"),
+    ("high_depth = 1.0", "high_depth = true", "high_depth must be a number"),
+])
+def test_typed_values_are_checked(tmp_path, old, new, message):
+    path = coarse_config(tmp_path, **{old: new})
+    with pytest.raises(ValueError, match=message):
+        load_config(path)
+    status, err = sphflow_err("hazard", str(path), "--serial")
+    assert status == 2 and err.count("\n") == 1 and err.startswith("sphflow hazard: error:")
+
+
+def test_float32_nodata_dem_closes_its_nodes(tmp_path):
+    path, corner = _dem_config(tmp_path)
+    config = load_config(path)
+    closed = config.grid.status_at_node == config.grid.BC_NODE_IS_CLOSED
+    np.testing.assert_array_equal(closed.reshape(corner.shape), corner)
+    assert config.grid.grid_mapping["crs_wkt"]

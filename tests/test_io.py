@@ -185,11 +185,146 @@ def test_geotiff_crs_from_epsg_code(tmp_path):
         assert src.crs.to_epsg() == 32610
 
 
-def test_geotiff_without_rasterio_names_the_extra(monkeypatch, tmp_path):
+def test_geotiff_without_rasterio_says_what_to_install(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "rasterio", None)
     grid = RasterModelGrid((2, 2))
     grid.add_zeros("topographic__elevation", at="node")
-    with pytest.raises(ImportError, match=r"landlab_sphflow\[geotiff\]"):
+    with pytest.raises(ImportError, match=r"pip install rasterio"):
         write_geotiff(grid, tmp_path / "x.tif")
     with pytest.raises(ImportError, match="rasterio"):
         read_geotiff(tmp_path / "x.tif")
+
+
+def test_nodata_of_the_header_is_honoured_float32_included(tmp_path):
+    raster = RASTER.copy()
+    raster[1, 1] = -3.40282e38  # GDAL's float32 nodata, written with fewer digits
+    path = tmp_path / "f32.asc"
+    rows = "\n".join(" ".join(f"{v:g}" for v in row) for row in raster)
+    path.write_text(f"ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 10\n"
+                    f"NODATA_value -3.4028235e+38\n{rows}\n")
+    grid = read_esri_ascii(path)
+    assert np.flatnonzero(grid.status_at_node == grid.BC_NODE_IS_CLOSED).tolist() == [5]
+
+
+@pytest.mark.parametrize(("header", "message"), [
+    ("cellsize nan", "cell size must be a finite number > 0"),
+    ("cellsize -10", "not a valid ESRI ASCII grid"),
+    ("cellsize ten", "not a valid ESRI ASCII grid"),
+])
+def test_bad_ascii_header_is_a_clear_value_error(tmp_path, header, message):
+    path = _write_ascii(tmp_path / "bad.asc")
+    path.write_text(path.read_text().replace(f"cellsize {CELL}", header))
+    with pytest.raises(ValueError, match=message):
+        read_esri_ascii(path)
+
+
+def test_a_value_that_is_not_a_number_is_named(tmp_path):
+    path = _write_ascii(tmp_path / "bad.asc")
+    path.write_text(path.read_text().replace("12.5", "x"))
+    with pytest.raises(ValueError, match="a data value is not a number"):
+        read_esri_ascii(path)
+
+
+def test_a_layer_in_another_crs_is_rejected(dem_path, tmp_path):
+    pytest.importorskip("rasterio")
+    grid = read_esri_ascii(dem_path)
+    other = _write_ascii(tmp_path / "other.asc", prj=UTM_10N.replace("zone 10N", "zone 11N")
+                         .replace('"central_meridian",-123', '"central_meridian",-117'))
+    with pytest.raises(ValueError, match="another CRS"):
+        read_esri_ascii(other, name="soil__depth", grid=grid)
+    same = _write_ascii(tmp_path / "same.asc", prj=UTM_10N)
+    read_esri_ascii(same, name="soil__depth", grid=grid)  # the same CRS: accepted
+
+
+def test_esri_ascii_writer_round_trip(dem_path, tmp_path):
+    from landlab_sphflow.io import write_esri_ascii
+
+    grid = read_esri_ascii(dem_path)
+    grid.add_field("runout__arrival_time", np.linspace(0.0, 5.5, 12), at="node")
+    grid.at_node["runout__arrival_time"][3] = np.nan
+    path = write_esri_ascii(grid, tmp_path / "t.asc", "runout__arrival_time")
+    assert (tmp_path / "t.prj").read_text() == UTM_10N
+    back = read_esri_ascii(path, name="t")
+    assert back.xy_of_lower_left == pytest.approx(grid.xy_of_lower_left)
+    closed = back.status_at_node == back.BC_NODE_IS_CLOSED
+    assert np.flatnonzero(closed).tolist() == [3, 5]  # NaN and the closed node: nodata
+    np.testing.assert_allclose(back.at_node["t"][~closed],
+                               grid.at_node["runout__arrival_time"][~closed], rtol=1e-9)
+    rect = RasterModelGrid((2, 2), xy_spacing=(1.0, 2.0))
+    rect.add_zeros("z", at="node")
+    with pytest.raises(ValueError, match="square cells"):
+        write_esri_ascii(rect, tmp_path / "r.asc", "z")
+
+
+def test_netcdf_is_cf_with_version_and_history(dem_path, tmp_path):
+    grid = read_esri_ascii(dem_path)
+    path = write_netcdf(grid, tmp_path / "f.nc", history="a test")
+    with xr.open_dataset(path) as ds:
+        assert ds.attrs["Conventions"] == "CF-1.8"
+        assert ds.attrs["source"].startswith("landlab_sphflow ")
+        assert ds.attrs["history"].endswith("Z: a test")
+        assert np.isnan(ds["topographic__elevation"].values[1, 1])  # the closed node
+
+
+@pytest.fixture
+def polygons(tmp_path):
+    pyogrio = pytest.importorskip("pyogrio")
+    shapely = pytest.importorskip("shapely")
+    pytest.importorskip("rasterio")
+
+    def write(name, geometries, values, crs="EPSG:32610", kind="Polygon"):
+        path = tmp_path / name
+        pyogrio.raw.write(str(path), shapely.to_wkb(np.array(geometries)), driver="GPKG",
+                          crs=crs, geometry_type=kind, fields=["h"],
+                          field_data=[np.array(values, dtype=float)])
+        return path
+
+    return write, shapely
+
+
+def _utm_grid():
+    import rasterio
+
+    grid = RasterModelGrid((10, 10), xy_spacing=10.0, xy_of_lower_left=(5.0, 5.0))
+    grid.grid_mapping = {"name": "spatial_ref",
+                         "crs_wkt": rasterio.crs.CRS.from_epsg(32610).to_wkt()}
+    return grid
+
+
+def test_polygons_are_burnt_at_cell_centres_thickest_on_top(polygons):
+    from landlab_sphflow.io.vectors import read_polygons
+
+    write, shapely = polygons
+    path = write("release.gpkg", [shapely.box(10, 10, 50, 50), shapely.box(40, 40, 80, 90)],
+                 [2.0, np.nan])
+    grid = _utm_grid()
+    mask, thickness = read_polygons(path, grid, attribute="h", default=1.0)
+    t = thickness.reshape(grid.shape)  # row 0 south; node (row, col) at (10 col + 5, ...)
+    assert t[1:4, 1:4].tolist() == [[2.0] * 3] * 3  # centres 15..45 inside the first box
+    assert t[4, 4] == 2.0  # (45, 45) is in both: the thicker counts
+    assert t[8, 5] == 1.0 and t[8, 4] == 1.0  # the empty attribute takes the default
+    assert t[0].sum() == 0.0 and not mask[grid.perimeter_nodes].any()  # core nodes only
+    assert mask.sum() == (thickness > 0).sum() == 16 + 20 - 1  # 4 x 4 and 4 x 5, one shared
+    with pytest.raises(ValueError, match=r"feature 1 has h = nan \(give a default"):
+        read_polygons(path, grid, attribute="h")
+    with pytest.raises(ValueError, match="no attribute 'depth'; its attributes: h"):
+        read_polygons(path, grid, attribute="depth")
+    with pytest.raises(ValueError, match="thickness attribute or a default"):
+        read_polygons(path, grid)
+
+
+def test_polygons_checked_for_crs_kind_and_coverage(polygons):
+    from landlab_sphflow.io.vectors import read_polygons
+
+    write, shapely = polygons
+    grid = _utm_grid()
+    other = write("other.gpkg", [shapely.box(10, 10, 50, 50)], [1.0], crs="EPSG:32611")
+    with pytest.raises(ValueError, match="another CRS"):
+        read_polygons(other, grid, default=1.0)
+    far = write("far.gpkg", [shapely.box(1e4, 1e4, 2e4, 2e4)], [1.0])
+    with pytest.raises(ValueError, match="no core node of the DEM lies inside"):
+        read_polygons(far, grid, default=1.0)
+    lines = write("lines.gpkg", [shapely.LineString([(0, 0), (50, 50)])], [1.0],
+                  kind="LineString")
+    with pytest.raises(ValueError, match="must hold polygons"):
+        read_polygons(lines, grid, default=1.0)

@@ -10,7 +10,8 @@ the GeoTIFF's own, a NetCDF ``spatial_ref`` variable), is kept on the grid the w
 Landlab's NetCDF writer expects it: ``grid.grid_mapping = {"name": "spatial_ref",
 "crs_wkt": ...}``. The writers store it again (GeoTIFF CRS; NetCDF CF ``grid_mapping``).
 
-GeoTIFF needs the optional extra: ``pip install "landlab_sphflow[geotiff]"`` (rasterio).
+GeoTIFF goes through rasterio and release polygons through pyogrio and shapely
+(:mod:`landlab_sphflow.io.vectors`), dependencies of the package.
 """
 from .common import DEFAULT_NODATA, GRID_MAPPING_NAME, grid_crs
 from .netcdf import georeference, read_netcdf, write_netcdf

@@ -20,8 +20,8 @@ def import_rasterio():
         import rasterio
     except ImportError:
         raise ImportError(
-            "GeoTIFF input/output needs rasterio, the optional extra 'geotiff': "
-            'pip install "landlab_sphflow[geotiff]" (or pip install rasterio)'
+            "GeoTIFF input/output needs rasterio, a dependency of landlab_sphflow: "
+            "pip install rasterio (or reinstall landlab_sphflow)"
         ) from None
     return rasterio
 

@@ -74,8 +74,9 @@ def georeference(ds, grid, crs=None, closed_as_nodata=True, history=None):
             attrs = ds[name].attrs
             ds[name] = ds[name].where(~closed)
             ds[name].attrs = attrs
-    ds["x"].attrs["standard_name"] = "projection_x_coordinate"
-    ds["y"].attrs["standard_name"] = "projection_y_coordinate"
+    for axis in ("x", "y"):
+        ds[axis].attrs["standard_name"] = f"projection_{axis}_coordinate"
+        ds[axis].attrs.setdefault("units", "m")
     if crs_wkt:
         west = float(ds["x"].values[0]) - 0.5 * grid.dx
         north = float(ds["y"].values[-1]) + 0.5 * grid.dy

@@ -123,7 +123,7 @@ def read_geotiff(path, name="topographic__elevation", grid=None, band=1, close_n
                  nodata_fill=None):
     """Read one band of a GeoTIFF as a node field of a :class:`~landlab.RasterModelGrid`.
 
-    Needs the optional extra ``geotiff`` (rasterio). The raster must be north-up (no
+    Reads with rasterio (GDAL). The raster must be north-up (no
     rotation); pixel centres become nodes and the file's CRS becomes the grid's.
 
     Parameters
@@ -194,7 +194,7 @@ def write_geotiff(grid, path, names=None, crs=None, nodata=DEFAULT_NODATA,
                   closed_as_nodata=True):
     """Write node fields as the bands of a GeoTIFF (float64), georeferenced.
 
-    Needs the optional extra ``geotiff`` (rasterio). Band ``k`` holds ``names[k - 1]`` and
+    Writes with rasterio (GDAL). Band ``k`` holds ``names[k - 1]`` and
     carries that name as its description; rows are written north first.
 
     Parameters
