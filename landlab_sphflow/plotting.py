@@ -222,8 +222,8 @@ def save_animation(snapshots, grid, path, field="flow_depth", fps=8, dpi=80, vma
                    title=None):
     """Write an animation of the snapshots (:attr:`SPHRunout.snapshots`) over the terrain.
 
-    A GIF (matplotlib's PillowWriter) for a ``.gif`` path; any other extension goes to
-    ffmpeg (matplotlib's FFMpegWriter, which needs ffmpeg installed).
+    A GIF (frames blitted with matplotlib, written with Pillow) for a ``.gif`` path; any
+    other extension (``.mp4``) goes to matplotlib's FFMpegWriter, which needs ffmpeg.
 
     Parameters
     ----------
@@ -259,7 +259,9 @@ def save_animation(snapshots, grid, path, field="flow_depth", fps=8, dpi=80, vma
     extent = (x[0] - 0.5 * grid.dx, x[-1] + 0.5 * grid.dx,
               y[0] - 0.5 * grid.dy, y[-1] + 0.5 * grid.dy)
     aspect = (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)
-    fig = Figure(figsize=(8.0, max(2.5, min(6.5 * aspect + 1.0, 8.0))), layout="constrained")
+    map_width = 6.5 if aspect <= 1.0 else max(6.5 / aspect, 2.5)
+    fig = Figure(figsize=(map_width + 1.6, max(map_width * aspect, 1.5) + 1.0),
+                 layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     ax.imshow(hillshade(np.where(np.isfinite(z), z, np.nanmin(z)), grid.dx, grid.dy),
@@ -281,14 +283,38 @@ def save_animation(snapshots, grid, path, field="flow_depth", fps=8, dpi=80, vma
         ax.set_title(f"{heading}, t = {times[k]:.1f} s")
         return (image,)
 
-    movie = animation.FuncAnimation(fig, frame, frames=len(times), blit=False)
+    frame(len(times) - 1)
+    fig.canvas.draw()  # lay the figure out once: frames change only the image and title
+    fig.set_layout_engine("none")
     path = os.fspath(path)
     directory = os.path.dirname(path)
     if directory:
         os.makedirs(directory, exist_ok=True)
-    writer = (animation.PillowWriter(fps=fps) if path.lower().endswith(".gif")
-              else animation.FFMpegWriter(fps=fps))
-    movie.save(path, writer=writer, dpi=dpi)
+    if not path.lower().endswith(".gif"):
+        movie = animation.FuncAnimation(fig, frame, frames=len(times), blit=False)
+        movie.save(path, writer=animation.FFMpegWriter(fps=fps), dpi=dpi)
+        return path
+    from PIL import Image
+
+    # a GIF: blit each frame's image and title over the rest, drawn once (a full redraw
+    # a frame, as matplotlib's writers do, costs seconds a frame in text layout)
+    fig.set_dpi(dpi)
+    canvas = fig.canvas
+    image.set_visible(False)
+    ax.title.set_visible(False)
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    image.set_visible(True)
+    ax.title.set_visible(True)
+    frames = []
+    for k in range(len(times)):
+        canvas.restore_region(background)
+        frame(k)
+        ax.draw_artist(image)
+        ax.draw_artist(ax.title)
+        frames.append(Image.fromarray(np.asarray(canvas.buffer_rgba())).convert("RGB"))
+    frames[0].save(path, save_all=True, append_images=frames[1:], loop=0,
+                   duration=int(round(1000.0 / fps)))
     return path
 
 

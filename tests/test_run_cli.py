@@ -360,3 +360,18 @@ def test_rasters_in_another_crs_are_rejected(tmp_path):
     with pytest.raises(ConfigError, match="another CRS"):
         load_run_config(None, {"terrain": {"dem": str(dem)},
                                "source": {"polygons": str(release), "thickness": 1.0}})
+
+
+def test_worked_example_config_of_the_readme_loads():
+    """tutorials/mt_st_helens_run.toml: the mapped source, 22 480 m3 (the README's)."""
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "tutorials" / "mt_st_helens_run.toml"
+    config = load_run_config(path)
+    grid = config.grid
+    volume = config.source_thickness.sum() * grid.dx * grid.dy
+    assert volume == pytest.approx(22480.7, abs=0.1)
+    assert (grid.status_at_node == grid.BC_NODE_IS_CLOSED).any()  # its NODATA -9999
+    assert config.keywords["source_in_topography"] is True
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    assert "tutorials/mt_st_helens_run.toml" in readme

@@ -86,9 +86,14 @@ def test_animation_has_one_frame_per_snapshot(runs, tmp_path):
     from landlab_sphflow.plotting import save_animation
 
     grid, sph = runs[1]
-    path = save_animation(sph.snapshots, grid, tmp_path / "flow.gif", dpi=40)
+    path = save_animation(sph.snapshots, grid, tmp_path / "flow.gif", fps=5, dpi=40)
     with Image.open(path) as gif:
-        assert gif.n_frames == sph.snapshots.sizes["time"]
+        durations = []
+        for k in range(gif.n_frames):  # Pillow merges equal frames, adding their times
+            gif.seek(k)
+            durations.append(gif.info["duration"])
+        assert gif.n_frames > 3
+    assert sum(durations) == 200 * sph.snapshots.sizes["time"]
 
 
 def test_particles_for_paraview(runs, tmp_path):
