@@ -260,3 +260,18 @@ def path_profile(grid, elevation, source_mask, threshold=DEPOSIT_THRESHOLD):
         },
     )
     return ds
+
+
+def run_summary(sph, metrics, wall_time):
+    """The numbers of a finished run: ``metrics`` (:func:`runout_metrics`), the run's
+    attributes (:func:`~landlab_sphflow.results.run_attrs`: rheology, volumes, steps), the
+    wall time (s), the largest peak speed at any node and the balance as text."""
+    from .results import run_attrs
+
+    return {
+        **metrics,
+        **run_attrs(sph),
+        "wall_time": wall_time,
+        "peak_velocity_max": float(np.nanmax(sph.grid.at_node["runout__peak_velocity"])),
+        "volume_balance": str(sph.volume_balance),
+    }

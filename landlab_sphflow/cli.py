@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-from .analysis import DEPOSIT_THRESHOLD, runout_metrics
+from .analysis import DEPOSIT_THRESHOLD, run_summary, runout_metrics
 from .component import SPHRunout
 from .config_inputs import ConfigError
 from .rheology import Frictional
@@ -67,22 +67,7 @@ def run_case(grid, source_mask, source_thickness, rheology, particle_spacing, ma
     sph.run_one_step()
     wall = time.perf_counter() - start
     metrics = runout_metrics(grid, elevation, source_mask, threshold=threshold)
-    balance = sph.volume_balance
-    summary = {
-        **metrics,
-        "n_particles": sph.n_particles,
-        "n_steps": sph.n_steps,
-        "elapsed_time": sph.elapsed_time,
-        "at_rest": sph.at_rest,
-        "wall_time": wall,
-        "peak_velocity_max": float(np.nanmax(grid.at_node["runout__peak_velocity"])),
-        "volume_initial": balance.initial,
-        "volume_flowing": balance.flowing,
-        "volume_deposited": balance.deposited,
-        "volume_outflow": balance.outflow,
-        "volume_relative_error": balance.relative_error,
-        "volume_balance": str(balance),
-    }
+    summary = run_summary(sph, metrics, wall)
     return sph, summary
 
 
@@ -316,6 +301,12 @@ def hazard(args, out=None):
         raise ConfigError(str(error)) from None
     if args.serial:
         config.scheduler = "serial"
+    if config.scheduler == "serial":  # workers elsewhere compile (and say nothing) on their own
+        from .engine_cache import compile_notice
+
+        notice = compile_notice()
+        if notice:
+            print(notice, file=out, flush=True)
     start = time.perf_counter()
     try:
         ensemble = run_config(config, progress=not args.no_progress)

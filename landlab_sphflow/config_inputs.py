@@ -172,3 +172,38 @@ def _read(reader, path, where, **kwargs):
         return reader(path, **kwargs)
     except (ValueError, TypeError, FileNotFoundError, ImportError) as error:
         raise ConfigError(f"config [{where}]: {error}") from None
+
+
+def read_terrain(section, base, default_spacing):
+    """The ``[terrain]`` of a config: ``dem`` (with ``nodata``, ``crs``) or ``example =
+    "tuostolo_basin"`` (with ``spacing``, default ``default_spacing``).
+
+    Returns
+    -------
+    (grid, example_source, description)
+        ``example_source`` is the example's ``(mask, thickness)``, None for a DEM.
+    """
+    from .examples import tuostolo_basin
+
+    if ("example" in section) == ("dem" in section):
+        raise ConfigError('config [terrain]: give either dem = "FILE" or example = '
+                          '"tuostolo_basin"')
+    if "example" in section:
+        text("terrain", "example", section["example"], ("tuostolo_basin",))
+        for key in ("nodata", "crs"):
+            if key in section:
+                raise ConfigError(f"config [terrain] {key} is for a dem, not the example")
+        spacing = number("terrain", "spacing", section.get("spacing", default_spacing),
+                         low=0.0, low_open=True)
+        grid, mask, thickness = tuostolo_basin(spacing=spacing)
+        return grid, (mask, thickness), f"example tuostolo_basin, spacing {spacing:g} m"
+    if "spacing" in section:
+        raise ConfigError("config [terrain] spacing is for the example basin; a dem has its "
+                          "own")
+    path = file_path(base, "terrain", "dem", section["dem"])
+    nodata = section.get("nodata")
+    crs = section.get("crs")
+    grid = load_dem(path, "terrain",
+                    nodata=None if nodata is None else number("terrain", "nodata", nodata),
+                    crs=None if crs is None else text("terrain", "crs", crs))
+    return grid, None, os.path.abspath(path)

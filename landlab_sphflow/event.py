@@ -26,10 +26,10 @@ import time
 
 import numpy as np
 
-from .analysis import path_profile, runout_metrics
+from .analysis import path_profile, run_summary, runout_metrics
 from .component import SPHRunout
 from .config_inputs import ConfigError
-from .results import OUTPUT_FIELDS, rheology_attrs
+from .results import OUTPUT_FIELDS
 
 MAP_FIELDS = ("runout__deposit_thickness", "runout__peak_velocity", "runout__arrival_time")
 
@@ -115,27 +115,9 @@ def run_event(config, report, progress=True, command="sphflow run"):
     metrics = runout_metrics(grid, basal, config.source_mask,
                              threshold=out.deposit_threshold)
     balance = sph.volume_balance
-    summary = {
-        "command": command,
-        "inputs": config.inputs,
-        "rheology": rheology_attrs(sph.rheology),
-        "keywords": {k: v for k, v in config.keywords.items()},
-        **metrics,
-        "n_particles": sph.n_particles,
-        "n_steps": sph.n_steps,
-        "elapsed_time": sph.elapsed_time,
-        "at_rest": sph.at_rest,
-        "wall_time": wall,
-        "peak_velocity_max": float(np.nanmax(grid.at_node["runout__peak_velocity"])),
-        "volume_initial": balance.initial,
-        "volume_entrained": balance.entrained,
-        "volume_flowing": balance.flowing,
-        "volume_deposited": balance.deposited,
-        "volume_outflow": balance.outflow,
-        "volume_relative_error": balance.relative_error,
-        "volume_balance": str(balance),
-        "notes": list(config.notes),
-    }
+    summary = {"command": command, "inputs": config.inputs,
+               "keywords": dict(config.keywords), **run_summary(sph, metrics, wall),
+               "notes": list(config.notes)}
     rest = "at rest" if sph.at_rest else "still moving at max_duration"
     report(f"  steps {sph.n_steps}, simulated {sph.elapsed_time:.1f} s ({rest}), wall time "
            f"{wall:.1f} s")

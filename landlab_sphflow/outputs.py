@@ -101,7 +101,6 @@ def write_path_vector(profile, path, crs=None):
     ``runout_point``) of a path profile as a GeoPackage (pyogrio). Returns the path."""
     import warnings
 
-    import pyogrio
     import shapely
 
     path = os.fspath(path)

@@ -15,7 +15,7 @@ import numpy as np
 
 from .analysis import DEPOSIT_THRESHOLD
 from .config_inputs import (
-    ConfigError, boolean, check_keys, file_path, load_dem, load_layer, number, read_toml,
+    ConfigError, boolean, check_keys, file_path, load_layer, number, read_terrain, read_toml,
     text,
 )
 from .rheology import Bingham, Frictional, Voellmy
@@ -207,37 +207,9 @@ def load_run_config(path_or_text, overrides=None):
 
 
 def _terrain(section, base, inputs):
-    from .examples import tuostolo_basin
-
-    if ("example" in section) == ("dem" in section):
-        raise ConfigError('config [terrain]: give either dem = "FILE" or example = '
-                          '"tuostolo_basin"')
     boundary = text("terrain", "boundary", section.get("boundary", "open"),
                     ("open", "closed"))
-    if "example" in section:
-        text("terrain", "example", section["example"], ("tuostolo_basin",))
-        for key in ("nodata", "crs"):
-            if key in section:
-                raise ConfigError(f"config [terrain] {key} is for a dem, not the example")
-        spacing = number("terrain", "spacing", section.get("spacing", 10.0), low=0.0,
-                         low_open=True)
-        grid, mask, thickness = tuostolo_basin(spacing=spacing)
-        inputs["terrain"] = f"example tuostolo_basin, spacing {spacing:g} m"
-        example = (mask, thickness)
-    else:
-        if "spacing" in section:
-            raise ConfigError("config [terrain] spacing is for the example basin; a dem has "
-                              "its own")
-        path = file_path(base, "terrain", "dem", section["dem"])
-        nodata = section.get("nodata")
-        if nodata is not None:
-            nodata = number("terrain", "nodata", nodata)
-        crs = section.get("crs")
-        if crs is not None:
-            crs = text("terrain", "crs", crs)
-        grid = load_dem(path, "terrain", nodata=nodata, crs=crs)
-        inputs["terrain"] = os.path.abspath(path)
-        example = None
+    grid, example, inputs["terrain"] = read_terrain(section, base, default_spacing=10.0)
     if boundary == "closed":
         grid.status_at_node[grid.perimeter_nodes] = grid.BC_NODE_IS_CLOSED
     return grid, example

@@ -217,7 +217,7 @@ def test_voellmy_from_the_options_and_a_soil_depth(tmp_path):
         "--output", tmp_path / "out")
     assert status == 0, err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["rheology"]["rheology"] == "Voellmy"
+    assert summary["rheology"] == "Voellmy" and summary["rheology_xi"] == 400.0
     assert summary["volume_entrained"] > 0.0 and summary["volume_relative_error"] < 1e-10
     assert not (tmp_path / "out" / "run_deposit_thickness.png").exists()
 
@@ -239,6 +239,8 @@ def files(tmp_path):
     (('thickness_attribute = "depth"', 'thickness_attribute = "h"'), "no attribute 'h'"),
     (("release.gpkg", "nowhere.gpkg"), r"\[source\] polygons: no such file"),
     (("output_interval = 1.0", "output_interval = true"), "output_interval must be a number"),
+    (("max_duration = 60.0", "max_duration = 60.0\nentrainment_coefficient = 0.01"),
+     "SPHRunout: erodible_depth: entrainment needs the soil depth"),
 ])
 def test_bad_config_is_one_line_and_exit_2(files, edit, message):
     tmp, dem, release = files
@@ -247,7 +249,7 @@ def test_bad_config_is_one_line_and_exit_2(files, edit, message):
     (tmp / "bad.toml").write_text(text.replace(*edit, 1))
     status, out, err = sphflow("run", tmp / "bad.toml", "--no-progress")
     assert status == 2 and out == ""
-    assert err.count("\n") == 1 and err.startswith("sphflow run: error: config")
+    assert err.count("\n") == 1 and err.startswith("sphflow run: error: ")
     assert re.search(message, err), err
     assert not (tmp / "out").exists()  # nothing written
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config_inputs import (
-    ConfigError, boolean, check_keys, file_path, load_dem, load_layer, number, read_toml,
+    ConfigError, boolean, check_keys, file_path, load_layer, number, read_terrain, read_toml,
     text,
 )
 from .members import SourceScenario
@@ -160,28 +160,9 @@ def _distribution(name, spec):
 
 
 def _terrain(section, base):
-    from ..examples import tuostolo_basin
-
     _unknown("terrain", section, _SECTIONS["terrain"])
-    if ("example" in section) == ("dem" in section):
-        raise ConfigError("config [terrain]: give either example = \"tuostolo_basin\" or dem")
-    if "example" in section:
-        text("terrain", "example", section["example"], ("tuostolo_basin",))
-        for key in ("nodata", "crs"):
-            if key in section:
-                raise ConfigError(f"config [terrain] {key} is for a dem, not the example")
-        spacing = number("terrain", "spacing", section.get("spacing", 5.0), low=0.0,
-                         low_open=True)
-        grid, mask, thickness = tuostolo_basin(spacing=spacing)
-        return grid, (mask, thickness)
-    if "spacing" in section:
-        raise ConfigError("config [terrain]: spacing is for the example basin; a DEM has its own")
-    nodata = section.get("nodata")
-    crs = section.get("crs")
-    grid = load_dem(file_path(base, "terrain", "dem", section["dem"]), "terrain",
-                    nodata=None if nodata is None else number("terrain", "nodata", nodata),
-                    crs=None if crs is None else text("terrain", "crs", crs))
-    return grid, None
+    grid, example, _ = read_terrain(section, base, default_spacing=5.0)
+    return grid, example
 
 
 def _sources(items, grid, example_source, base):

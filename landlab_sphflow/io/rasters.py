@@ -291,8 +291,9 @@ def write_esri_ascii(grid, path, name, crs=None, nodata=DEFAULT_NODATA,
     values = np.where(np.isfinite(values), values, nodata)
     west, north = west_north_edges(grid)
     south = north - grid.shape[0] * grid.dy
-    lines = [f"ncols {grid.shape[1]}", f"nrows {grid.shape[0]}", f"xllcorner {float(west)!r}",
-             f"yllcorner {float(south)!r}", f"cellsize {float(grid.dx)!r}", f"NODATA_value {nodata:g}"]
+    lines = [f"ncols {grid.shape[1]}", f"nrows {grid.shape[0]}",
+             f"xllcorner {float(west)!r}", f"yllcorner {float(south)!r}",
+             f"cellsize {float(grid.dx)!r}", f"NODATA_value {nodata:g}"]
     lines += [" ".join(f"{v:.10g}" for v in row) for row in values]
     path = output_path(path)
     with open(path, "w") as stream:
