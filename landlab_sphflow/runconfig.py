@@ -366,8 +366,7 @@ def _rheology(section):
 def _output(section, base):
     where = "output"
     directory = text(where, "directory", section.get("directory", "sphflow_run"))
-    settings = OutputSettings(
-        directory=directory if os.path.isabs(directory) else os.path.join(base, directory))
+    settings = OutputSettings(directory=os.path.normpath(os.path.join(base, directory)))
     if "name" in section:
         name = text(where, "name", section["name"])
         if os.sep in name or (os.altsep and os.altsep in name):
