@@ -10,13 +10,17 @@ the GeoTIFF's own, a NetCDF ``spatial_ref`` variable), is kept on the grid the w
 Landlab's NetCDF writer expects it: ``grid.grid_mapping = {"name": "spatial_ref",
 "crs_wkt": ...}``. The writers store it again (GeoTIFF CRS; NetCDF CF ``grid_mapping``).
 
-GeoTIFF needs the optional extra: ``pip install "landlab_sphflow[geotiff]"`` (rasterio).
+GeoTIFF goes through rasterio and release polygons through pyogrio and shapely
+(:mod:`landlab_sphflow.io.vectors`), dependencies of the package.
 """
 from .common import DEFAULT_NODATA, GRID_MAPPING_NAME, grid_crs
-from .netcdf import read_netcdf, write_netcdf
-from .rasters import read_esri_ascii, read_geotiff, write_geotiff
+from .netcdf import georeference, read_netcdf, write_netcdf
+from .rasters import (
+    read_esri_ascii, read_geotiff, read_raster, write_esri_ascii, write_geotiff,
+)
 
 __all__ = [
-    "DEFAULT_NODATA", "GRID_MAPPING_NAME", "grid_crs", "read_esri_ascii", "read_geotiff",
-    "read_netcdf", "write_geotiff", "write_netcdf",
+    "DEFAULT_NODATA", "GRID_MAPPING_NAME", "georeference", "grid_crs", "read_esri_ascii",
+    "read_geotiff", "read_netcdf", "read_raster", "write_esri_ascii", "write_geotiff",
+    "write_netcdf",
 ]
