@@ -210,6 +210,10 @@ RUN_OPTIONS = {
                           "flow depth that reaches a node, m (default 0.05)"}),
     "--rest-speed": ("run", "rest_speed", {"type": float, "metavar": "V", "help": "the "
                      "event ends once no particle is faster, m/s (default 0.001)"}),
+    "--stop-kinetic-fraction": ("run", "stop_kinetic_fraction", {
+        "type": float, "metavar": "F", "help": "the event also ends once the kinetic energy "
+                                               "has fallen to F times its peak (default "
+                                               "0.01; 0: off)"}),
     "--entrainment-coefficient": ("run", "entrainment_coefficient", {
         "type": float, "metavar": "E", "help": "erosion coefficient E_s, 1/m (default 0: "
                                                "none; needs --soil-depth)"}),
