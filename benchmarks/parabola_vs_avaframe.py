@@ -61,16 +61,20 @@ def parabola(x):
     return np.where(s < f_len, a * s**2 + b * s + C, -(b**2) / (4.0 * a) + C)
 
 
-def run_avaframe(python, out):
-    """Run run_avaframe.py in AvaFrame's environment; returns its JSON as a dict."""
+def run_avaframe(python, out, case=None):
+    """Run run_avaframe.py in AvaFrame's environment (on the parabola, or on the real case
+    folder ``case``); returns its JSON as a dict and its arrays."""
     if not pathlib.Path(python).exists():
         sys.exit(
             f"AvaFrame's Python {python!r} not found. Create the benchmark environment with\n"
-            "    python3 -m venv /tmp/ava-venv && /tmp/ava-venv/bin/pip install avaframe==2.1\n"
+            "    python3 -m venv /tmp/ava-venv && /tmp/ava-venv/bin/pip install avaframe==2.1"
+            ' "pandas<3"\n'
             "or point --avaframe-python / $AVAFRAME_PYTHON at one "
             "(AvaFrame is never a dependency of landlab_sphflow: it pins numpy < 2)."
         )
     cmd = [python, str(AVA_SCRIPT), "--out", str(out), "--workdir", str(out / "work")]
+    if case is not None:
+        cmd += ["--case", str(case)]
     print("running:", " ".join(cmd), flush=True)
     start = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
@@ -78,12 +82,12 @@ def run_avaframe(python, out):
         sys.stderr.write(done.stdout[-4000:] + done.stderr[-4000:])
         sys.exit(f"run_avaframe.py failed with exit status {done.returncode}")
     print(f"AvaFrame process took {time.perf_counter() - start:.1f} s in all", flush=True)
-    return load_avaframe(out)
+    return load_avaframe(out, "parabola" if case is None else pathlib.Path(case).resolve().name)
 
 
-def load_avaframe(out):
-    info = json.loads((out / "avaframe_parabola.json").read_text())
-    data = np.load(out / "avaframe_parabola.npz")
+def load_avaframe(out, stem="parabola"):
+    info = json.loads((out / f"avaframe_{stem}.json").read_text())
+    data = np.load(out / f"avaframe_{stem}.npz")
     return info, {name: data[name] for name in data.files}
 
 

@@ -26,8 +26,10 @@ The engine books no dissipation (basal friction, artificial viscosity): ``total`
 the particles hold plus the outflow, so any dissipation shows as a loss, never as a gain.
 
 Free-fall bound, per particle and chunk: speed along the surface over sqrt(2 g (z_top - Z)),
-z_top the top of the released mass (the highest elevation + thickness over the release).
-A particle with no drop below z_top and a nonzero speed has an infinite ratio.
+z_top the top of the released mass: the larger of the given top (the highest elevation +
+thickness over the release nodes) and the highest Z(x_i) + h_i of the particles at the
+start (particles seeded up a steep cell can start above the nodes' top). A particle with no
+drop below z_top and a nonzero speed has an infinite ratio.
 """
 import math
 import time
@@ -150,7 +152,8 @@ class EnergyAudit:
     """True if the event ended by itself (no particle left, or none faster than the rest
     speed at the end of a chunk)."""
     stop: str = ""
-    """Why the run stopped: "ended", "max_time", "wall budget" or the engine's error."""
+    """Why the run stopped: "ended: at rest", "ended: no particle left", "max_time",
+    "wall budget" or the engine's error ("error: ...")."""
 
     @property
     def e0(self):
@@ -216,7 +219,8 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
     sph : SPHRunout
         A component that has not run yet.
     release_top : float
-        z_top of the free-fall bound (m), e.g. ``RoughTerrain.release_top``.
+        z_top of the free-fall bound (m), e.g. ``RoughTerrain.release_top``; raised to the
+        particles' highest initial Z + h if that is higher (``audit.release_top``).
     on_chunk : callable, optional
         Called as ``on_chunk(sph, audit)`` after each chunk (progress output).
 
@@ -251,6 +255,9 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
         if not audit.times:
             floor = float(terrain.surfaces[0][active].min())
             audit.e_floor = GRAVITY * floor * float(volume.sum())
+            if ids.size:  # particles seeded up a steep cell may start above the nodes' top
+                top = float(np.max(e["z"] + ds["flow_depth"].values))
+                audit.release_top = max(audit.release_top, top)
         audit.times.append(sph.elapsed_time)
         audit.potential.append(float(np.dot(volume, e["potential"])))
         audit.kinetic.append(float(np.dot(volume, e["kinetic"])))
@@ -262,17 +269,21 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
         audit.fastest.append(float(e["speed"].max()) if ids.size else 0.0)
         if ids.size:
             audit.head_gain = max(audit.head_gain,
-                                  float((specific.max() / GRAVITY) - release_top))
-            ratio = free_fall_ratio(e["speed"], e["z"], release_top)
+                                  float((specific.max() / GRAVITY) - audit.release_top))
+            ratio = free_fall_ratio(e["speed"], e["z"], audit.release_top)
             worst = int(np.argmax(ratio))
             if ratio[worst] > audit.worst_ratio:
                 audit.worst_ratio = float(ratio[worst])
                 audit.worst = {"time": sph.elapsed_time, "speed": float(e["speed"][worst]),
-                               "drop": float(release_top - e["z"][worst]),
+                               "drop": float(audit.release_top - e["z"][worst]),
                                "x": float(ds["x"].values[worst]),
                                "y": float(ds["y"].values[worst])}
         audit.audit_time += time.perf_counter() - start
-        return ids.size == 0 or sph.at_rest or float(e["horizontal_speed"].max()) <= rest_speed
+        if ids.size == 0:
+            return "ended: no particle left"
+        if sph.at_rest or float(e["horizontal_speed"].max()) <= rest_speed:
+            return "ended: at rest"
+        return None
 
     record()
     wall_per_second = 0.0
@@ -301,7 +312,7 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
             on_chunk(sph, audit)
         if ended:
             audit.ended = True
-            audit.stop = "ended"
+            audit.stop = ended
             break
     audit.steps = sph.n_steps
     audit.simulated_time = sph.elapsed_time

@@ -16,6 +16,12 @@ the null simulation only (no entrainment, no resistance), one simulation on one 
 run ends by com1DFA's own stopping criterion (``stopCritType = kinEnergy``: kinetic energy
 below ``stopCrit`` = 1 % of its peak), ``tEnd`` = 400 s being only the cap.
 
+With ``--case DIR`` (a folder of ``../shared/data/avaframe-real/``, e.g. avaGar) it runs a
+real case instead: the avalanche directory's ``Inputs/`` then links (never copies) that
+folder's ``dem.asc`` (and ``dem.prj``) and ``REL/`` shapefile, whose ``thickness``
+attribute is the release thickness; the same com1DFA settings; no AIMEC. Its files are then
+``avaframe_<case>.json`` and ``.npz`` (with the peak flow speed ``peak_flow_velocity`` too).
+
 Writes to ``--out`` (a folder): ``avaframe_parabola.json`` (wall times, steps, simulated time,
 particle count, release area and mass, the stop criterion, the configuration changed from
 the defaults) and ``avaframe_parabola.npz`` (the DEM and the peak flow thickness on the
@@ -92,6 +98,21 @@ def build_avalanche_dir(ava_dir):
     return dems[0]
 
 
+def link_case(ava_dir, case_dir):
+    """Folder structure linking a real case's DEM and release shapefile; returns the DEM."""
+    from avaframe.in3Utils import initializeProject as init_project
+
+    case_dir = pathlib.Path(case_dir).resolve()
+    init_project.initializeFolderStruct(str(ava_dir), removeExisting=True)
+    inputs = ava_dir / "Inputs"
+    for name in ("dem.asc", "dem.prj"):
+        if (case_dir / name).is_file():
+            (inputs / name).symlink_to(case_dir / name)
+    for part in sorted((case_dir / "REL").iterdir()):
+        (inputs / "REL" / part.name).symlink_to(part)
+    return inputs / "dem.asc"
+
+
 def read_asc(path):
     """(values with row 0 south, x of columns, y of rows) of an ESRI ASCII grid."""
     header = {}
@@ -145,6 +166,8 @@ def run_com1dfa(ava_dir):
     if not peak:
         raise RuntimeError(f"no peak flow thickness raster for {sim_name}")
     pft, x, y = read_asc(peak[0])
+    speed = sorted((ava_dir / "Outputs" / "com1DFA" / "peakFiles").glob(f"{sim_name}*_pfv.*"))
+    pfv = read_asc(speed[0])[0] if speed else None
     return {
         "sim_name": sim_name,
         "wall_dfa_s": float(params["Computation time [s]"]),
@@ -157,7 +180,7 @@ def run_com1dfa(ava_dir):
         "initial_mass_kg": float(params["Initial mass [kg]"]),
         "final_mass_kg": float(params["Final mass [kg]"]),
         "peak_file": str(peak[0]),
-    }, pft, x, y
+    }, pft, pfv, x, y
 
 
 AIMEC_RUNS = (("ppr", 1.0), ("pft", 0.1))
@@ -198,19 +221,23 @@ def main(argv=None):
     parser.add_argument("--workdir", type=pathlib.Path, default=None,
                         help="folder for the avalanche directory (default: a new temp folder)")
     parser.add_argument("--out", type=pathlib.Path, required=True,
-                        help="folder for avaframe_parabola.json and .npz")
+                        help="folder for avaframe_parabola.json and .npz (avaframe_<case>.* with --case)")
     parser.add_argument("--no-aimec", action="store_true",
                         help="skip AvaFrame's own runout angle (ana3AIMEC, after the run)")
+    parser.add_argument("--case", type=pathlib.Path, default=None,
+                        help="a real case's folder (dem.asc, REL/) instead of the parabola")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
-    work = args.workdir or pathlib.Path(tempfile.mkdtemp(prefix="ava_parabola_"))
-    ava_dir = (work / "avaParabolaBench").resolve()
-    dem_path = build_avalanche_dir(ava_dir)
+    case = None if args.case is None else args.case.resolve().name
+    stem = "parabola" if case is None else case
+    work = args.workdir or pathlib.Path(tempfile.mkdtemp(prefix=f"ava_{stem}_"))
+    ava_dir = (work / ("avaParabolaBench" if case is None else f"{case}Bench")).resolve()
+    dem_path = build_avalanche_dir(ava_dir) if case is None else link_case(ava_dir, args.case)
     dem, x, y = read_asc(dem_path)
-    result, pft, px, py = run_com1dfa(ava_dir)
+    result, pft, pfv, px, py = run_com1dfa(ava_dir)
     if pft.shape != dem.shape or not (np.allclose(px, x) and np.allclose(py, y)):
         raise RuntimeError(f"peak raster {pft.shape} is not on the DEM's nodes {dem.shape}")
-    if not args.no_aimec:
+    if case is None and not args.no_aimec:
         result["aimec"] = aimec_runout(ava_dir)
     result.update({
         "avaframe_version": metadata.version("avaframe"),
@@ -218,16 +245,20 @@ def main(argv=None):
         "python": sys.version.split()[0],
         "dem_file": str(dem_path),
         "dem_shape": list(dem.shape),
-        "release": RELEASE,
-        "generateTopo_TOPO": TOPO,
         "com1DFA_GENERAL_changed": COM1DFA,
         "avaframeCfg_changed": {"MAIN": MAIN, "FLAGS": FLAGS},
         "avalanche_dir": str(ava_dir),
     })
+    if case is None:
+        result.update({"release": RELEASE, "generateTopo_TOPO": TOPO})
+    else:
+        result["case_dir"] = str(args.case.resolve())
     args.out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(args.out / "avaframe_parabola.npz", dem=dem, peak_flow_thickness=pft,
-                        x=x, y=y)
-    (args.out / "avaframe_parabola.json").write_text(json.dumps(result, indent=2))
+    arrays = {"dem": dem, "peak_flow_thickness": pft, "x": x, "y": y}
+    if pfv is not None:
+        arrays["peak_flow_velocity"] = pfv
+    np.savez_compressed(args.out / f"avaframe_{stem}.npz", **arrays)
+    (args.out / f"avaframe_{stem}.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2))
 
 
