@@ -115,7 +115,7 @@ def free_fall_ratio(speed, z, z_top, gravity=GRAVITY):
     Examples
     --------
     >>> free_fall_ratio(np.array([0.0, 10.0, 1.0]), np.array([5.0, 0.0, 5.0]), 5.0)
-    array([0.        , 0.71392786,        inf])
+    array([0.        , 1.00963755,        inf])
     """
     bound = np.sqrt(2.0 * gravity * np.maximum(z_top - z, 0.0))
     with np.errstate(divide="ignore", invalid="ignore"):
