@@ -26,22 +26,16 @@ import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-from landlab_sphflow import Frictional, SPHRunout  # noqa: E402
-from tests.energy import run_audited  # noqa: E402
+from tests.energy import DENSITY, run_frictional  # noqa: E402
 from tests.rough_terrains import TERRAINS  # noqa: E402
-
-DENSITY = 200.0
-FLUID_DENSITY = 100.0
 
 
 def audit_terrain(name, tan_phi, scale, chunk, max_time, wall_budget):
     case = TERRAINS[name](scale=scale)
-    sph = SPHRunout(case.grid, source_mask=case.source_mask,
-                    source_thickness=case.source_thickness,
-                    rheology=Frictional(tan_phi=tan_phi), density=DENSITY,
-                    fluid_density=FLUID_DENSITY, max_duration=max_time)
-    return case, run_audited(sph, case.release_top, chunk=chunk, max_time=max_time,
-                             wall_budget=wall_budget)
+    _, audit = run_frictional(case.grid, case.source_mask, case.source_thickness,
+                              case.release_top, tan_phi, chunk=chunk, max_time=max_time,
+                              wall_budget=wall_budget)
+    return case, audit
 
 
 HEADER = (f"{'terrain':<17} {'tan':>4} {'parts':>6} {'gain%':>7} {'g/rel%':>7} {'head m':>7} "

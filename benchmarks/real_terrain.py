@@ -212,8 +212,11 @@ def main(argv=None):
             compile_s = warm_up()
             print(f"warm-up (numba compile or cache load): {compile_s:.1f} s", flush=True)
 
+        shown = [0.0]
+
         def progress(sph, audit):
-            if len(audit.times) % 20 == 0:
+            if audit.wall_time >= shown[0] + 20.0:
+                shown[0] = audit.wall_time
                 print(f"  {name}: t = {sph.elapsed_time:.1f} s, {sph.n_steps} steps, "
                       f"{audit.wall_time:.0f} s wall, fastest {audit.fastest[-1]:.1f} m/s, "
                       f"worst v/free {audit.worst_ratio:.2f}", flush=True)

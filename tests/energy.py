@@ -1,8 +1,9 @@
 """Mechanical energy of an SPHRunout run, audited in short chunks (issue 14, item 1).
 
-:func:`run_audited` steps a component with ``run_one_step(dt=chunk)`` and after each chunk
-takes the particles (``sph.particles``) and the terrain the engine steps on, and books, per
-particle and in total (volume-weighted, so per unit density: m**5/s**2):
+:func:`run_audited` steps a component in chunks (as ``run_one_step(dt=chunk)`` does, with a
+cap on the steps per chunk: :func:`advance`) and after each chunk takes the particles
+(``sph.particles``) and the terrain the engine steps on, and books, per particle and in
+total (volume-weighted, so per unit density: m**5/s**2):
 
 * potential g Z(x, y), Z sampled exactly as the engine samples it
   (:func:`landlab_sphflow.terrain.sample_terrain` on the engine's own surfaces);
@@ -38,11 +39,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from landlab_sphflow import Frictional, SPHRunout
 from landlab_sphflow.inputs import node_kinds
 from landlab_sphflow.terrain import ACTIVE, Terrain, sample_terrain
 
 GRAVITY = 9.81
 """Must match the engine's (``landlab_sphflow.simulation.GRAVITY``)."""
+DENSITY = 200.0
+FLUID_DENSITY = 100.0
+"""Dry material (no pore pressure); the component wants a fluid density below the density."""
 RELEASED_FLOOR = 0.01
 """``gain_vs_released`` counts from the time the released energy exceeds this fraction of
 the available energy (before that the ratio is noise over nearly nothing)."""
@@ -145,7 +150,7 @@ class EnergyAudit:
     steps: int = 0
     simulated_time: float = 0.0
     wall_time: float = 0.0
-    """Wall time of the ``run_one_step`` calls alone (s)."""
+    """Wall time of the stepping alone (s), the audits excluded."""
     audit_time: float = 0.0
     """Wall time of the bookkeeping between chunks (s)."""
     ended: bool = False
@@ -203,16 +208,34 @@ def _chunk_length(chunk, remaining_time, remaining_wall, wall_per_second, max_ch
     return max(dt, 1e-6)
 
 
+def advance(sph, dt, max_steps):
+    """Advance ``sph`` by ``dt`` s as ``run_one_step(dt=dt)`` does, in at most ``max_steps``
+    steps (so it may stop short of ``dt``).
+
+    ``run_one_step`` has no step cap, and where the time step collapses one call can run
+    for many minutes; so this steps the component's driver (private ``_sim.run``) and
+    rewrites the grid fields with the component's own writer. Without those, or with
+    ``max_steps=None``, it calls ``run_one_step(dt=dt)``.
+    """
+    sim = getattr(sph, "_sim", None)
+    if max_steps is None or sim is None or not hasattr(sph, "_write_fields"):
+        sph.run_one_step(dt=dt)
+        return
+    sim.run(sim.time + dt, max_steps=max_steps, stop_at_rest=False)
+    sph._write_fields()
+
+
 def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
-                rest_speed=1e-3, max_chunk_wall=10.0, on_chunk=None):
+                rest_speed=1e-3, max_chunk_wall=10.0, max_chunk_steps=100, on_chunk=None):
     """Run ``sph`` in chunks of ``chunk`` simulated seconds, auditing after each.
 
     Stops when the event ends by itself (no particle left, all at rest, or none faster
     horizontally than ``rest_speed``, the component's whole-event criterion, checked at
     the end of each chunk), at ``max_time`` simulated seconds, or once the ``run_one_step``
-    calls have taken ``wall_budget`` seconds; chunks shrink when the steps get short so the
-    budget is not overrun by more than about ``max_chunk_wall`` seconds. An engine error
-    (non-finite positions) stops the run and is reported in ``stop``.
+    calls have taken ``wall_budget`` seconds. A chunk is at most ``max_chunk_steps`` steps
+    (see :func:`advance`) and shrinks when the steps get slow, so the budget is not overrun
+    by more than about ``max_chunk_wall`` seconds. An engine error (non-finite positions)
+    stops the run and is reported in ``stop``.
 
     Parameters
     ----------
@@ -298,15 +321,16 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
         dt = _chunk_length(chunk, max_time - sph.elapsed_time, remaining_wall,
                            wall_per_second, max_chunk_wall)
         start = time.perf_counter()
+        t_before = sph.elapsed_time
         try:
-            sph.run_one_step(dt=dt)
+            advance(sph, dt, max_chunk_steps)
         except FloatingPointError as error:
             audit.wall_time += time.perf_counter() - start
             audit.stop = f"error: {error}"
             break
         spent = time.perf_counter() - start
         audit.wall_time += spent
-        wall_per_second = spent / dt
+        wall_per_second = spent / max(sph.elapsed_time - t_before, 1e-12)
         ended = record()
         if on_chunk is not None:
             on_chunk(sph, audit)
@@ -317,3 +341,13 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
     audit.steps = sph.n_steps
     audit.simulated_time = sph.elapsed_time
     return audit
+
+
+def run_frictional(grid, source_mask, source_thickness, release_top, tan_phi, **limits):
+    """``Frictional(tan_phi)`` (dry), density 200, default particle spacing, audited by
+    :func:`run_audited` with ``limits`` (``chunk``, ``max_time``, ``wall_budget``, ...);
+    returns ``(sph, audit)``."""
+    sph = SPHRunout(grid, source_mask=source_mask, source_thickness=source_thickness,
+                    rheology=Frictional(tan_phi=tan_phi), density=DENSITY,
+                    fluid_density=FLUID_DENSITY, max_duration=limits.get("max_time", 600.0))
+    return sph, run_audited(sph, release_top, **limits)

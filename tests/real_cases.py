@@ -26,19 +26,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from landlab_sphflow import Frictional, SPHRunout
 from landlab_sphflow.inputs import node_kinds
 from landlab_sphflow.io import read_esri_ascii
 from landlab_sphflow.terrain import Terrain
 
-from .energy import run_audited
+from .energy import run_frictional
 
 CASES = ("avaGar", "avaHit")
 THRESHOLD = 0.1
 """Peak flow thickness (m, slope-normal) that counts as reached."""
-DENSITY = 200.0
-FLUID_DENSITY = 100.0
-"""Below the density, as the component requires; dry material carries no pore pressure."""
 TAN_PHI = 0.4
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
@@ -110,13 +106,9 @@ def load_case(name, folder=None):
 def run_case(case, wall_budget=600.0, chunk=0.5, max_time=400.0, on_chunk=None):
     """Our run: Frictional(tan_phi=0.4), density 200, default spacing, audited in chunks
     until the event ends by itself, ``max_time`` or ``wall_budget``; returns (sph, audit)."""
-    sph = SPHRunout(case.grid, source_mask=case.source_mask,
-                    source_thickness=case.source_thickness,
-                    rheology=Frictional(tan_phi=TAN_PHI), density=DENSITY,
-                    fluid_density=FLUID_DENSITY, max_duration=max_time)
-    audit = run_audited(sph, case.release_top, chunk=chunk, max_time=max_time,
-                        wall_budget=wall_budget, on_chunk=on_chunk)
-    return sph, audit
+    return run_frictional(case.grid, case.source_mask, case.source_thickness,
+                          case.release_top, TAN_PHI, chunk=chunk, max_time=max_time,
+                          wall_budget=wall_budget, on_chunk=on_chunk)
 
 
 def travel_angle(grid, footprint, top_node):

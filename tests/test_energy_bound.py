@@ -17,25 +17,18 @@ are ``slow``; the half-size variants (``scale=0.5``, shorter windows) run by def
 """
 import pytest
 
-from landlab_sphflow import Frictional, SPHRunout
-
-from .energy import run_audited
+from .energy import run_frictional
 from .rough_terrains import TERRAINS
 
-DENSITY = 200.0
-FLUID_DENSITY = 100.0
 GAIN_TOLERANCE = 0.02
 ROUGH = ["cliffed_parabola", "fractal_parabola", "cliff_band", "narrow_gully"]
 
 
 def audited(name, tan_phi, scale, max_time, wall_budget):
     case = TERRAINS[name](scale=scale)
-    sph = SPHRunout(case.grid, source_mask=case.source_mask,
-                    source_thickness=case.source_thickness,
-                    rheology=Frictional(tan_phi=tan_phi), density=DENSITY,
-                    fluid_density=FLUID_DENSITY, max_duration=max_time)
-    return run_audited(sph, case.release_top, chunk=0.25, max_time=max_time,
-                       wall_budget=wall_budget)
+    return run_frictional(case.grid, case.source_mask, case.source_thickness,
+                          case.release_top, tan_phi, chunk=0.25, max_time=max_time,
+                          wall_budget=wall_budget)[1]
 
 
 def assert_covered(audit, max_time):
