@@ -310,6 +310,7 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
 
     record()
     wall_per_second = 0.0
+    wall_per_step = 0.0
     while True:
         remaining_wall = wall_budget - audit.wall_time
         if sph.elapsed_time >= max_time - 1e-9:
@@ -320,10 +321,13 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
             break
         dt = _chunk_length(chunk, max_time - sph.elapsed_time, remaining_wall,
                            wall_per_second, max_chunk_wall)
+        steps = max_chunk_steps
+        if steps is not None and wall_per_step > 0.0:  # slow steps: fewer, to end near the budget
+            steps = max(1, min(steps, int(min(remaining_wall, max_chunk_wall) / wall_per_step)))
         start = time.perf_counter()
-        t_before = sph.elapsed_time
+        t_before, steps_before = sph.elapsed_time, sph.n_steps
         try:
-            advance(sph, dt, max_chunk_steps)
+            advance(sph, dt, steps)
         except FloatingPointError as error:
             audit.wall_time += time.perf_counter() - start
             audit.stop = f"error: {error}"
@@ -331,6 +335,7 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
         spent = time.perf_counter() - start
         audit.wall_time += spent
         wall_per_second = spent / max(sph.elapsed_time - t_before, 1e-12)
+        wall_per_step = spent / max(sph.n_steps - steps_before, 1)
         ended = record()
         if on_chunk is not None:
             on_chunk(sph, audit)
