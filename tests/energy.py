@@ -209,8 +209,9 @@ def _chunk_length(chunk, remaining_time, remaining_wall, wall_per_second, max_ch
 
 
 def advance(sph, dt, max_steps):
-    """Advance ``sph`` by ``dt`` s as ``run_one_step(dt=dt)`` does, in at most ``max_steps``
-    steps (so it may stop short of ``dt``).
+    """Advance ``sph`` by ``dt`` s as a whole-event ``run_one_step()`` does (the engine's own
+    event end applies: rest speed, kinetic-energy fraction), in at most ``max_steps`` steps
+    (so it may stop short of ``dt``).
 
     ``run_one_step`` has no step cap, and where the time step collapses one call can run
     for many minutes; so this steps the component's driver (private ``_sim.run``) and
@@ -221,7 +222,7 @@ def advance(sph, dt, max_steps):
     if max_steps is None or sim is None or not hasattr(sph, "_write_fields"):
         sph.run_one_step(dt=dt)
         return
-    sim.run(sim.time + dt, max_steps=max_steps, stop_at_rest=False)
+    sim.run(sim.time + dt, max_steps=max_steps, stop_at_rest=True)
     sph._write_fields()
 
 
@@ -229,9 +230,10 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
                 rest_speed=1e-3, max_chunk_wall=10.0, max_chunk_steps=100, on_chunk=None):
     """Run ``sph`` in chunks of ``chunk`` simulated seconds, auditing after each.
 
-    Stops when the event ends by itself (no particle left, all at rest, or none faster
-    horizontally than ``rest_speed``, the component's whole-event criterion, checked at
-    the end of each chunk), at ``max_time`` simulated seconds, or once the ``run_one_step``
+    Stops when the event ends by itself (no particle left, the engine's event end — all at
+    rest, none faster than the component's rest speed, or the kinetic energy down to its
+    stopping fraction of the peak — or none faster horizontally than ``rest_speed``,
+    checked at the end of each chunk), at ``max_time`` simulated seconds, or once the ``run_one_step``
     calls have taken ``wall_budget`` seconds. A chunk is at most ``max_chunk_steps`` steps
     (see :func:`advance`) and shrinks when the steps get slow, so the budget is not overrun
     by more than about ``max_chunk_wall`` seconds. An engine error (non-finite positions)
