@@ -121,10 +121,14 @@ def pair_acceleration(dx, dy, r2, kernel_i, kernel_j, ell_i, ell_j, dvx, dvy, c_
     reciprocal support and gradient factor (see
     :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``p``: p/h**2; ``s_i, s_j``: the
     stresses (sxx, sxy, syy), used only if ``stress`` is not None. Branch-free."""
-    r = max(math.sqrt(r2), 1e-300)  # a coincident pair adds nothing but must not divide by 0
+    ell = 0.5 * (ell_i + ell_j)
+    # a coincident pair (the self pair) adds exactly nothing (vr = 0, x_IJ = 0), but the
+    # products with 1/r below must stay finite: r is floored at a fraction of the kernel
+    # (1e-30 ell, so 1/(denominator r) cannot overflow at any scale), far below any real
+    # separation, which therefore keeps its last bit
+    r = max(math.sqrt(r2), 1e-30 * ell)
     g = symmetric_gradient_factor(r, kernel_i[0], kernel_i[1], kernel_j[0], kernel_j[1])
     vr = dvx * dx + dvy * dy
-    ell = 0.5 * (ell_i + ell_j)
     denominator = viscosity_denominator(r2, ell, 0.5 * (h_i + h_j))
     inv_both = 1.0 / (denominator * r)  # one division for the viscosity and the signal speed
     along_gradient = (pressure_pair(p_i, p_j, v_j)
