@@ -10,16 +10,19 @@ from .coupling import (
 from .fields import component_info, write_outputs
 from .inputs import (
     NODATA,
+    check_particle_count,
     node_kinds,
     positive,
     read_erodible_volume,
+    read_particle_spacing,
     read_saturation,
     read_soil_field,
     read_source_mask,
     read_source_thickness,
 )
+from .interrupts import deferred_signals
 from .rheology import RHEOLOGIES, Frictional
-from .seeding import seed_lattice
+from .seeding import lattice_size, seed_lattice
 from .simulation import Simulation
 from .terrain import ACTIVE, WALL, Terrain
 
@@ -71,8 +74,10 @@ class SPHRunout(Component):
     fluid_density : float, optional
         Density of the pore fluid (kg/m**3).
     particle_spacing : float, optional
-        Spacing of the seeding lattice (m); default half the node spacing. The smoothing
-        length starts at 1.3 times this and grows where the flow thins.
+        Spacing of the seeding lattice (m); default half the node spacing, at most twice
+        it. The smoothing length starts at 1.3 times this and grows where the flow thins.
+        A spacing that would seed more particles than the memory available holds is
+        refused before anything is allocated.
     max_duration : float, optional
         A whole-event run stops at this simulated time (s) if the mass is still moving.
     depth_threshold : float, optional
@@ -200,8 +205,7 @@ class SPHRunout(Component):
             raise ValueError(
                 f"fluid_density ({fluid_density}) must not exceed density ({density})"
             )
-        spacing = 0.5 * min(grid.dx, grid.dy) if particle_spacing is None else particle_spacing
-        spacing = positive("particle_spacing", spacing)
+        spacing = read_particle_spacing(grid, particle_spacing)
         self._max_duration = positive("max_duration", max_duration)
         depth_threshold = positive("depth_threshold", depth_threshold)
         rest_speed = positive("rest_speed", rest_speed, allow_zero=True)
@@ -247,6 +251,8 @@ class SPHRunout(Component):
         basal = elevation - thickness if source_in_topography else elevation
         terrain = Terrain(basal.reshape(shape), kind.reshape(shape), x0, y0, grid.dx, grid.dy)
         nodes = np.flatnonzero(mask)
+        check_particle_count(lattice_size(nodes, thickness[nodes], grid.dx, grid.dy, shape[1],
+                                          spacing), spacing, min(grid.dx, grid.dy))
         x, y, volume, seeded_at = seed_lattice(nodes, thickness[nodes], x0, y0, grid.dx,
                                                grid.dy, shape[0], shape[1], spacing,
                                                return_nodes=True)
@@ -277,29 +283,40 @@ class SPHRunout(Component):
         event (a whole-event run, or a ``dt`` run after which the mass is at rest or gone).
         The output fields are rewritten over the window of nodes the flow has reached since
         the start; the other nodes keep the values the set-up wrote (zero, NaN arrival).
+        A mass at rest that the basal resistance holds stays so: a ``dt`` run then only
+        advances the clock and dissipates the pore pressure, without steps.
+
+        Ctrl-C (``KeyboardInterrupt``) stops a call once the chunk of steps it lands in is
+        done: the component and its output fields are left as that chunk ended, and a later
+        call goes on from there. A run that cannot go on raises
+        :class:`~landlab_sphflow.guards.SimulationError` (see :mod:`~landlab_sphflow.guards`).
         """
         sim = self._sim
-        if dt is None:
-            t_end = self._max_duration
-            bar = self._progress_bar(t_end - sim.time)
-            try:
-                sim.run(t_end, progress=None if bar is None else bar.update)
-                if bar is not None and sim.at_rest:
-                    bar.set_postfix_str(f"at rest at {sim.time:.1f} s")
-                    bar.update(bar.total - bar.n)
-            finally:
-                if bar is not None:
-                    bar.close()
-            self._finished = True
-        else:
+        if dt is not None:
             dt = positive("dt", dt)
-            t_end = sim.time + dt
-            sim.run(t_end, stop_at_rest=False)
-            self._finished = False
-        self._write_fields()
-        ended = self._finished or self.at_rest
-        if self._update_topography and ended and not self._topography_updated:
-            self._apply_terrain_update()
+        try:
+            if dt is None:
+                bar = self._progress_bar(self._max_duration - sim.time)
+                try:
+                    sim.run(self._max_duration, progress=None if bar is None else bar.update)
+                    if bar is not None and sim.at_rest:
+                        bar.set_postfix_str(f"at rest at {sim.time:.1f} s")
+                        bar.update(bar.total - bar.n)
+                finally:
+                    if bar is not None:
+                        bar.close()
+            else:
+                sim.run(sim.time + dt, stop_at_rest=False)
+        except KeyboardInterrupt:
+            with deferred_signals():  # the grid shows where the run was stopped
+                self._write_fields()
+            raise
+        with deferred_signals():
+            self._finished = dt is None
+            self._write_fields()
+            ended = self._finished or self.at_rest
+            if self._update_topography and ended and not self._topography_updated:
+                self._apply_terrain_update()
 
     def _apply_terrain_update(self):
         """dz = deposit - source - erosion into the topography and the soil depth, once."""

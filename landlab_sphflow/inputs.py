@@ -4,6 +4,7 @@ Each function raises a ``ValueError`` that names the keyword or field and what w
 before anything is written to the grid.
 """
 import numbers
+import os
 
 import numpy as np
 from landlab.grid.nodestatus import NodeStatus
@@ -14,12 +15,24 @@ from .coupling import (
     saturation_from_water_table,
     soil_depth_field,
 )
+from .particles import GHOST_FACTOR, N_CELL_ROWS, N_FIELDS
 from .rheology import Frictional
 from .terrain import ACTIVE, OPEN, WALL
 
 NODATA = -9999.0
 RELATIVE_WETNESS = "soil__mean_relative_wetness"
 WATER_TABLE = "water_table__elevation"
+MAX_SPACING_RATIO = 2.0
+"""particle_spacing may be at most this many node spacings. Beyond one node spacing the
+lattice holds one particle per cell whatever the spacing, so a wider one only widens every
+kernel (1.3 particle spacings) over more cells and smears the source's depth: at twice the
+node spacing a support spans over five cells."""
+BYTES_PER_PARTICLE = (N_FIELDS + N_CELL_ROWS) * 8 + 256
+"""Resident memory of one particle while a run steps, about: its fields and its row of the
+cell-ordered copy (doubles), index rows and pair lists (480 bytes measured with ~20
+neighbours)."""
+MAX_PARTICLES = (2**31 - 1) // GHOST_FACTOR
+"""The engine's int32 indices address the particles and their ghosts (four columns each)."""
 
 
 def read_source_mask(grid, source_mask):
@@ -159,6 +172,59 @@ def read_saturation(grid, saturation, rheology, mask, elevation):
             f"{bad.sum()} node(s) (first: node {np.flatnonzero(bad)[0]})"
         )
     return values
+
+
+def read_particle_spacing(grid, particle_spacing):
+    """The lattice spacing (m): half the node spacing by default, at most
+    :data:`MAX_SPACING_RATIO` node spacings."""
+    cell = min(grid.dx, grid.dy)
+    if particle_spacing is None:
+        return 0.5 * cell
+    spacing = positive("particle_spacing", particle_spacing)
+    if spacing > MAX_SPACING_RATIO * cell:
+        raise ValueError(
+            f"particle_spacing ({spacing:g} m) must be at most {MAX_SPACING_RATIO:g} node "
+            f"spacings ({MAX_SPACING_RATIO * cell:g} m): a coarser lattice still holds one "
+            "particle per cell, and its wider kernels would smear the source over cells it "
+            f"does not cover (default: half the node spacing, {0.5 * cell:g} m)"
+        )
+    return spacing
+
+
+def check_particle_count(count, spacing, cell):
+    """Refuse a lattice of ``count`` particles that the memory or the engine cannot hold,
+    before anything is allocated."""
+    needed = count * BYTES_PER_PARTICLE
+    available = available_memory()
+    advice = (f"use a coarser particle_spacing (default: half the node spacing, "
+              f"{0.5 * cell:g} m)")
+    if count > MAX_PARTICLES:
+        raise ValueError(
+            f"particle_spacing = {spacing:g} m would seed {count:.3g} particles, more than "
+            f"the {MAX_PARTICLES:.3g} the engine can index; {advice}"
+        )
+    if available is not None and needed > available:
+        raise ValueError(
+            f"particle_spacing = {spacing:g} m would seed {count:.3g} particles, about "
+            f"{needed / 1e9:.3g} GB at {BYTES_PER_PARTICLE} bytes each, more than the "
+            f"{available / 1e9:.3g} GB of memory available; {advice}"
+        )
+
+
+def available_memory():
+    """Bytes of memory available now (Linux: MemAvailable), else the physical memory, else
+    None where neither is known."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
 
 
 def positive(name, value, allow_zero=False):

@@ -54,13 +54,14 @@ def seed_lattice(source_nodes, thickness, x0, y0, dx, dy, n_rows, n_cols, spacin
         seeded = empty, empty.copy(), empty.copy()
         return (*seeded, np.zeros(0, dtype=np.int64)) if return_nodes else seeded
     rows, cols = np.divmod(source_nodes, n_cols)
+    x_first, x_end = _lattice_range(cols, dx, spacing)
+    y_first, y_end = _lattice_range(rows, dy, spacing)
     xs, ys, owner = [], [], []
-    # lattice points k with x = x_left + (k + 1/2) s, x_left the grid's left cell face
     x_left = x0 - 0.5 * dx
     y_bottom = y0 - 0.5 * dy
     for index, (r, c) in enumerate(zip(rows, cols, strict=True)):
-        kx = np.arange(np.ceil((c * dx) / spacing - 0.5), np.ceil(((c + 1) * dx) / spacing - 0.5))
-        ky = np.arange(np.ceil((r * dy) / spacing - 0.5), np.ceil(((r + 1) * dy) / spacing - 0.5))
+        kx = np.arange(x_first[index], x_end[index])
+        ky = np.arange(y_first[index], y_end[index])
         if kx.size == 0 or ky.size == 0:  # lattice coarser than the cell: one at its centre
             kx = np.array([(c + 0.5) * dx / spacing - 0.5])
             ky = np.array([(r + 0.5) * dy / spacing - 0.5])
@@ -73,6 +74,33 @@ def seed_lattice(source_nodes, thickness, x0, y0, dx, dy, n_rows, n_cols, spacin
     volume = thickness[owner] * dx * dy / per_cell[owner]
     seeded = np.concatenate(xs), np.concatenate(ys), volume
     return (*seeded, source_nodes[owner]) if return_nodes else seeded
+
+
+def _lattice_range(cells, size, spacing):
+    """First and end index k of the lattice points x = face + (k + 1/2) s in cells
+    ``cells`` (indices along one axis, cells ``size`` wide, the face that of cell 0)."""
+    cells = np.asarray(cells, dtype=np.float64)
+    return (np.ceil(cells * size / spacing - 0.5),
+            np.ceil((cells + 1.0) * size / spacing - 0.5))
+
+
+def lattice_size(source_nodes, thickness, dx, dy, n_cols, spacing):
+    """The number of particles :func:`seed_lattice` makes (a float: it may be huge), at
+    the cost of a pass over the source nodes.
+
+    Examples
+    --------
+    >>> lattice_size(np.array([4, 5]), np.array([2.0, 0.0]), 1.0, 1.0, 3, 0.5)
+    4.0
+    >>> lattice_size(np.array([4]), np.array([2.0]), 10.0, 10.0, 3, 1e-3)
+    100000000.0
+    """
+    nodes = np.asarray(source_nodes, dtype=np.int64)[np.asarray(thickness) > 0.0]
+    rows, cols = np.divmod(nodes, n_cols)
+    x_first, x_end = _lattice_range(cols, dx, spacing)
+    y_first, y_end = _lattice_range(rows, dy, spacing)
+    per_cell = (x_end - x_first) * (y_end - y_first)
+    return float(np.sum(np.where(per_cell > 0.0, per_cell, 1.0)))  # as seed_lattice falls back
 
 
 def initial_pore_pressure(rheology, depth, g_n, density, fluid_density, hw_rel):

@@ -8,12 +8,22 @@ import time
 
 import numpy as np
 
+from .guards import (
+    SimulationError,
+    check_chunk,
+    held_at_rest,
+    rest_for,
+    speed_bound,
+    time_step_floor,
+    time_step_message,
+)
+from .interrupts import check_wall_clock, deferred_signals
 from .ledger import VolumeBalance
 from .mapping import FOOTPRINT_NODES, window_depth_and_speed
 from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
-from .sph.evaluation import evaluate_rates
+from .sph.evaluation import DT_FLOOR, SPEED_LIMIT, evaluate_rates
 from .sph.integrator import advance, finish_step
 
 GRAVITY = 9.81
@@ -26,6 +36,8 @@ direction of stretching when a flow thins in one direction only (a channel, a fr
 0.5 would only keep the neighbour count of isotropic thinning, and fronts in channels
 then lose their neighbours and lag (measured: 29 % short on the dry dam break)."""
 STEPS_PER_CALL = 100
+"""Steps of one call of the engine: between two, the driver books the chunk, delivers
+signals that came during it and checks the limits and the wall clock."""
 
 
 class Simulation:
@@ -52,6 +64,12 @@ class Simulation:
         E_s (1/m) of the erosion law e = E_s h |v| (:mod:`~landlab_sphflow.sph.entrainment`).
     erodible_volume : ndarray, optional
         Bed volume (m**3) that can be eroded at each node (flat); none without it.
+
+    Raises
+    ------
+    SimulationError
+        If the stable time step at the release is already below its floor (see
+        :mod:`~landlab_sphflow.guards`).
     """
 
     def __init__(self, terrain, x, y, volume, spacing, rheology, density, fluid_density,
@@ -64,7 +82,8 @@ class Simulation:
             saturation = getattr(rheology, "hw_rel", 0.0)
         self.state = ParticleState(x, y, volume, np.full(len(x), ell0), saturation)
         self.physics = np.array(
-            [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold, rest_speed],
+            [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold, rest_speed,
+             math.inf, 0.0],
             dtype=np.float64,
         )
         self.law = np.array(
@@ -93,13 +112,20 @@ class Simulation:
         self.initial_volume = float(np.sum(volume))
         self.at_rest = len(x) == 0
         self.wall_time = 0.0
-        self._dt = self._evaluate()
-        if isinstance(rheology, Frictional):
-            s = self.state
-            s.row(P1)[:] = initial_pore_pressure(
-                rheology, s.row(H), s.row(GN), density, fluid_density, s.row(HWREL)
-            )
+        with deferred_signals():  # the first call compiles (or loads) the engine
             self._dt = self._evaluate()
+            if isinstance(rheology, Frictional):
+                s = self.state
+                s.row(P1)[:] = initial_pore_pressure(
+                    rheology, s.row(H), s.row(GN), density, fluid_density, s.row(HWREL)
+                )
+                self._dt = self._evaluate()
+        self.speed_limit, self.speed_height = speed_bound(terrain, self.state.row(H), GRAVITY)
+        self.time_step_floor = time_step_floor(ell0, self.speed_limit)
+        self.physics[SPEED_LIMIT] = self.speed_limit
+        self.physics[DT_FLOOR] = self.time_step_floor
+        if self._dt < self.time_step_floor:
+            raise SimulationError(time_step_message(self, "at the release"))
 
     def _evaluate(self):
         s = self.state
@@ -121,45 +147,68 @@ class Simulation:
 
         With ``stop_at_rest`` (a whole event) it stops earlier once the mass is at rest.
         Otherwise the clock always reaches ``t_end``: a mass at rest is stepped on, so its
-        pore pressure keeps dissipating and the friction clamp keeps it in place.
+        pore pressure keeps dissipating and the friction clamp keeps it in place; once
+        the clamp holds every particle (:func:`~landlab_sphflow.guards.held_at_rest`) no
+        step can move one, and the clock goes straight to ``t_end`` with the pore
+        pressure dissipated over the interval.
+
+        The engine runs in chunks of :data:`STEPS_PER_CALL` steps; a signal (Ctrl-C) that
+        comes during one is delivered once the chunk is booked, so an interrupted run is
+        left as the last chunk ended, and can go on. Raises
+        :class:`~landlab_sphflow.guards.SimulationError` at a limit of
+        :mod:`~landlab_sphflow.guards`, ``WallClockLimit`` past a
+        :func:`~landlab_sphflow.interrupts.wall_clock_limit`.
         """
         s = self.state
-        t = self.terrain
         start = time.perf_counter()
         taken = 0
-        while self.time < t_end and s.n > 0 and math.isfinite(self._dt):
-            if stop_at_rest and self.at_rest and self.n_steps > 0:
-                break
-            chunk = STEPS_PER_CALL if max_steps is None else min(STEPS_PER_CALL, max_steps - taken)
-            if chunk <= 0:
-                break
-            t_before = self.time
-            (self.time, self._dt, steps, outflow, self.at_rest, s.partners,
-             s.reverse) = advance(
-                s.fields, s.by_cell, s.status, s.n, s.cell_of, s.order, s.ghost_source,
-                s.ghost_mirror, s.pair_count, s.pair_start, s.partners, s.reverse_start,
-                s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
-                self.law, self.rheo_kind, self.rheo, self.stress, self.time, t_end, self._dt, chunk,
-                self._scratch_volume, self._scratch_momentum, self._scratch_weights,
-                self.peak_depth, self.peak_speed, self.peak_flux, self.arrival, self.touched,
-                stop_at_rest,
-                self.entrainment_coefficient,
-                self.erodible_volume, self.eroded_volume,
-            )
-            self.n_steps += steps
-            taken += steps
-            self.outflow += outflow
-            if math.isnan(self._dt):
-                raise FloatingPointError(
-                    f"SPHRunout: particle positions became non-finite at t = {self.time:.6g} s "
-                    f"(step {self.n_steps}); please report this with the inputs"
-                )
-            if progress is not None:
-                progress(self.time - t_before)
+        try:
+            while self.time < t_end and s.n > 0 and math.isfinite(self._dt):
+                if stop_at_rest and self.at_rest and self.n_steps > 0:
+                    break
+                chunk = (STEPS_PER_CALL if max_steps is None
+                         else min(STEPS_PER_CALL, max_steps - taken))
+                if chunk <= 0:
+                    break
+                check_wall_clock(f"at t = {self.time:.6g} s (step {self.n_steps})")
+                t_before = self.time
+                with deferred_signals():  # the state changes only in here
+                    if not stop_at_rest and self.at_rest and held_at_rest(
+                            s.fields, s.status, s.n, self.physics, self.rheo_kind, self.rheo):
+                        rest_for(s.fields, s.status, s.n, self.rheo_kind, self.rheo,
+                                 t_end - self.time)
+                        self.time = t_end
+                    else:
+                        steps = self._advance(t_end, chunk, stop_at_rest)
+                        taken += steps
+                        check_chunk(self, t_before, steps)
+                    if progress is not None:
+                        progress(self.time - t_before)
+        finally:
+            self.wall_time += time.perf_counter() - start
         if not stop_at_rest and (s.n == 0 or not math.isfinite(self._dt)):
             self.time = max(self.time, t_end)  # nothing left to step: the clock still runs
-        self.wall_time += time.perf_counter() - start
         return taken
+
+    def _advance(self, t_end, chunk, stop_at_rest):
+        """One call of the engine, booked; returns the steps it took."""
+        s = self.state
+        t = self.terrain
+        (self.time, self._dt, steps, outflow, self.at_rest, s.partners,
+         s.reverse) = advance(
+            s.fields, s.by_cell, s.status, s.n, s.cell_of, s.order, s.ghost_source,
+            s.ghost_mirror, s.pair_count, s.pair_start, s.partners, s.reverse_start,
+            s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
+            self.law, self.rheo_kind, self.rheo, self.stress, self.time, t_end, self._dt, chunk,
+            self._scratch_volume, self._scratch_momentum, self._scratch_weights,
+            self.peak_depth, self.peak_speed, self.peak_flux, self.arrival, self.touched,
+            stop_at_rest,
+            self.entrainment_coefficient,
+            self.erodible_volume, self.eroded_volume,
+        )
+        self.n_steps += steps
+        self.outflow += outflow
+        return steps
 
     def volume_balance(self, finished=False):
         """The ledger now; with ``finished`` every particle left counts as deposited."""
@@ -185,15 +234,17 @@ class Simulation:
         """
         s = self.state
         t = self.terrain
-        rows, cols, depth, speed = window_depth_and_speed(
-            s.fields, s.status, s.n, t.kind, t.geometry, self.touched, self._scratch_volume,
-            self._scratch_momentum, self._scratch_weights, whole=whole)
-        if finished:
-            deposit = depth.copy()
-        else:
-            # the resting particles lie within the window already: it does not grow
-            _, _, deposit, _ = window_depth_and_speed(
+        with deferred_signals():  # compiled code, compiled on the first call
+            rows, cols, depth, speed = window_depth_and_speed(
                 s.fields, s.status, s.n, t.kind, t.geometry, self.touched,
                 self._scratch_volume, self._scratch_momentum, self._scratch_weights,
-                resting_only=True, whole=whole)
+                whole=whole)
+            if finished:
+                deposit = depth.copy()
+            else:
+                # the resting particles lie within the window already: it does not grow
+                _, _, deposit, _ = window_depth_and_speed(
+                    s.fields, s.status, s.n, t.kind, t.geometry, self.touched,
+                    self._scratch_volume, self._scratch_momentum, self._scratch_weights,
+                    resting_only=True, whole=whole)
         return rows, cols, depth, speed, deposit

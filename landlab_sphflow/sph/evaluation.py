@@ -35,8 +35,9 @@ from .simd import (
     FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, SIGNAL_TICK, signal_ticks, whole_blocks,
 )
 
-# physics: array of scalars passed to the engine
-G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED = range(6)
+# physics: array of scalars passed to the engine (the last two: the driver's limits,
+# see landlab_sphflow.guards)
+G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED, SPEED_LIMIT, DT_FLOOR = range(8)
 # smoothing-length law ell = ell0 * (V / (area h))**alpha, clipped to [min, max]
 ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX = range(5)
 # fields the pair loops read from the cell-ordered copy, and their rows there

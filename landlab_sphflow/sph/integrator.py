@@ -27,8 +27,8 @@ from ..rheology import FRICTIONAL, basal_resistance
 from .boundaries import apply_boundaries
 from .entrainment import entrain
 from .evaluation import (
-    ALPHA, AREA, CFL, ELL0, ELL_MAX, ELL_MIN, G, REST_SPEED, RHO, RHO_W, THRESHOLD,
-    evaluate_rates,
+    ALPHA, AREA, CFL, DT_FLOOR, ELL0, ELL_MAX, ELL_MIN, G, REST_SPEED, RHO, RHO_W, SPEED_LIMIT,
+    THRESHOLD, evaluate_rates,
 )
 from .kernels import SUPPORT
 from .neighbours import sort_by_cell
@@ -174,6 +174,8 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
     ``(t, dt, steps, outflow, at_rest, partners, reverse)``, ``at_rest`` true when every
     particle rests, the last two the pair-list arrays (new ones if they grew); ``dt``
     is NaN if a particle position became non-finite (the state is then left as it is).
+    A step faster than ``physics[SPEED_LIMIT]`` or that leaves a step below
+    ``physics[DT_FLOOR]`` ends the call too.
     With ``entrainment_coefficient`` > 0 the particles erode the bed after each drift
     (:func:`~landlab_sphflow.sph.entrainment.entrain`), booked per node in ``eroded_volume``.
     """
@@ -208,4 +210,6 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
         at_rest = fastest == 0.0
         if (stop_at_rest and at_rest) or not np.isfinite(dt):
             break
+        if fastest > physics[SPEED_LIMIT] or dt < physics[DT_FLOOR]:
+            break  # a limit of the driver (landlab_sphflow.guards), which tells the cause
     return t, dt, steps, outflow, at_rest, partners, reverse

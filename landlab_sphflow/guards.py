@@ -1,0 +1,184 @@
+"""What ends a run that cannot go on, and what lets a mass at rest skip its steps.
+
+Three limits, all scale-free, end a run with a :class:`SimulationError` that names the
+cause, the time and the node (the engine stops its chunk at the first step past one):
+
+* **speed**: no particle may be faster than ``SPEED_BOUND_FACTOR`` sqrt(2 g H), H the
+  relief of the terrain the flow can reach (every node but the closed ones) plus the
+  deepest column at the release. Friction, viscosity and entrainment only take energy
+  out and the pressure only moves it between particles, so a free fall over H bounds the
+  mean speed; a dam-break front reaches 2 sqrt(g h0) = 1.4 sqrt(2 g h0), and the factor 10
+  (100 times that energy) leaves room for any front. Faster means a terrain the model
+  cannot take (an unclosed NODATA spike or pit: the curvature term then accelerates
+  without bound);
+* **time step**: the step may not fall below ``TIME_STEP_FLOOR`` ell0 / v_max (the time
+  the fastest possible particle takes to cross a thousandth of a smoothing length): the
+  CFL, force and drift limits stay above ~0.1 ell0 / v_max for any particle below the
+  speed bound, so only a viscosity too high for the particle spacing (the viscous limit
+  rho ell**2 / (8 mu_eff)) or a runaway gets there, and the run would need millions of
+  steps per simulated second;
+* **clock**: a chunk of steps that leaves the clock where it was (steps below its
+  resolution) stops the run.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from .particles import AX, AY, GN, H, HWREL, MUEFF, P1, REMOVED, VX, VY, X, XOLD, Y, YOLD
+from .rheology import FRICTIONAL, basal_resistance
+from .sph.evaluation import G, RHO, RHO_W
+from .sph.integrator import particle_time_step
+from .sph.rates import pore_pressure_decay
+from .sph.simd import magnitude
+from .terrain import WALL
+
+SPEED_BOUND_FACTOR = 10.0
+"""The speed bound over sqrt(2 g H) (see the module)."""
+TIME_STEP_FLOOR = 1e-3
+"""The time-step floor over ell0 / v_max (see the module)."""
+HOLD_MARGIN = 1e-9
+"""A particle at rest counts as held when its driving acceleration is below the basal
+resistance by this fraction at least (the clamp's own test, ``speed <= loss``, rounds)."""
+
+
+class SimulationError(RuntimeError):
+    """A run that cannot go on: a runaway speed, a time step below its floor, a stalled
+    clock (see :mod:`landlab_sphflow.guards`)."""
+
+
+def speed_bound(terrain, depth, g):
+    """``(v_max, H)``: the speed bound (m/s) and the height H (m) it is worked out from."""
+    z = terrain.surfaces[0][terrain.kind != WALL]
+    relief = float(z.max() - z.min()) if z.size else 0.0
+    height = relief + (float(depth.max()) if depth.size else 0.0)
+    return SPEED_BOUND_FACTOR * math.sqrt(2.0 * g * height), height
+
+
+def time_step_floor(ell0, v_max):
+    """The smallest time step (s) a run may take (see the module)."""
+    return TIME_STEP_FLOOR * ell0 / v_max if v_max > 0.0 else 0.0
+
+
+@njit(cache=True)
+def held_at_rest(fields, status, n, physics, rheo_kind, rheo):
+    """True if every particle left stands still and its basal resistance holds it there.
+
+    Such a state is a fixed point of the step: the kick from rest is a dt / 2 and the clamp
+    stops it again whenever |a| <= the resistance at speed 0, for any dt; only the
+    frictional pore pressure still dissipates, which raises the resistance.
+    """
+    for i in range(n):
+        if status[i] == REMOVED:
+            continue
+        if fields[VX, i] != 0.0 or fields[VY, i] != 0.0:
+            return False
+        resistance = basal_resistance(rheo_kind, rheo, fields[H, i], fields[GN, i],
+                                      fields[P1, i], fields[HWREL, i], 0.0, physics[RHO],
+                                      physics[RHO_W], physics[G])
+        if not magnitude(fields[AX, i], fields[AY, i]) <= (1.0 - HOLD_MARGIN) * resistance:
+            return False
+    return True
+
+
+@njit(cache=True)
+def rest_for(fields, status, n, rheo_kind, rheo, dt):
+    """A held mass over ``dt``: only its basal pore pressure dissipates (exactly, as in a
+    step's drift, the columns being unchanged)."""
+    if rheo_kind != FRICTIONAL:
+        return
+    for i in range(n):
+        if status[i] != REMOVED:
+            fields[P1, i] = pore_pressure_decay(fields[P1, i], rheo[3],
+                                                fields[HWREL, i] * fields[H, i], dt)
+
+
+@njit(cache=True)
+def smallest_step(fields, status, n, physics, stress, cell):
+    """Index of the particle whose stable step is the smallest (-1 if none is left)."""
+    best = -1
+    smallest = np.inf
+    for i in range(n):
+        if status[i] != REMOVED:
+            dt = particle_time_step(fields, i, physics, stress, cell)
+            if not dt >= smallest:
+                best = i
+                smallest = dt
+    return best
+
+
+def _place(sim, i):
+    """Where particle i is: 'node N (x = .., y = .., elevation ..)'."""
+    f = sim.state.fields
+    x, y = f[X, i], f[Y, i]
+    if not (math.isfinite(x) and math.isfinite(y)):
+        x, y = f[XOLD, i], f[YOLD, i]
+    x0, y0, dx, dy = sim.terrain.geometry[:4]
+    n_rows, n_cols = sim.terrain.kind.shape
+    col = int(min(max(round((x - x0) / dx), 0), n_cols - 1)) if math.isfinite(x) else 0
+    row = int(min(max(round((y - y0) / dy), 0), n_rows - 1)) if math.isfinite(y) else 0
+    elevation = sim.terrain.surfaces[0, row, col]
+    return f"node {row * n_cols + col} (x = {x:.6g} m, y = {y:.6g} m; elevation {elevation:.6g} m)"
+
+
+def _relief(terrain):
+    """'lowest node N at z, highest node M at z' over the nodes that are not closed."""
+    z = np.where(terrain.kind != WALL, terrain.surfaces[0], np.nan).ravel()
+    low, high = int(np.nanargmin(z)), int(np.nanargmax(z))
+    return f"lowest node {low} at {z[low]:.6g} m, highest node {high} at {z[high]:.6g} m"
+
+
+def check_chunk(sim, t_before, steps):
+    """Raise if the chunk that took ``steps`` steps from ``t_before`` ended at a limit."""
+    s = sim.state
+    f = s.fields
+    live = np.flatnonzero(s.status[: s.n] != REMOVED)
+    when = f"at t = {sim.time:.6g} s (step {sim.n_steps})"
+    if live.size:
+        speed2 = f[VX, live] ** 2 + f[VY, live] ** 2
+        fastest = int(np.argmax(np.where(np.isnan(speed2), np.inf, speed2)))
+        if not speed2[fastest] <= sim.speed_limit ** 2:
+            raise SimulationError(
+                f"SPHRunout: a particle reached {math.sqrt(speed2[fastest]):.3g} m/s {when} "
+                f"at {_place(sim, live[fastest])}, above the bound of "
+                f"{sim.speed_limit:.3g} m/s = {SPEED_BOUND_FACTOR:g} sqrt(2 g H) with H = "
+                f"{sim.speed_height:.6g} m, the relief of the open and core nodes "
+                f"({_relief(sim.terrain)}) plus the deepest column: no force of the model "
+                "gets there; look for a spike or a pit in topographic__elevation near that "
+                "node or those (an unclosed NODATA value?)"
+            )
+    if math.isnan(sim._dt):
+        raise FloatingPointError(
+            f"SPHRunout: particle positions became non-finite {when}; please report this "
+            "with the inputs"
+        )
+    if sim._dt < sim.time_step_floor:
+        raise SimulationError(time_step_message(sim, when))
+    if steps > 0 and sim.time == t_before:
+        raise SimulationError(
+            f"SPHRunout: the clock stopped {when}: {steps} steps of {sim._dt:.3g} s did "
+            f"not advance it (steps below the resolution of a clock at {sim.time:.6g} s)"
+        )
+
+
+def time_step_message(sim, when):
+    """The error of a time step below its floor, naming the particle that sets it."""
+    s = sim.state
+    t = sim.terrain
+    i = smallest_step(s.fields, s.status, s.n, sim.physics, sim.stress,
+                      min(t.geometry[2], t.geometry[3]))
+    f = s.fields
+    if sim.stress is not None:
+        detail = (f", effective viscosity {f[MUEFF, i]:.3g} Pa s; a viscosity this high "
+                  "needs a coarser particle_spacing")
+    else:
+        detail = "; look at topographic__elevation near that node"
+    return (
+        f"SPHRunout: the time step fell to {sim._dt:.3g} s {when}, below its floor of "
+        f"{sim.time_step_floor:.3g} s = {TIME_STEP_FLOOR:g} ell0 / v_max (ell0 = "
+        f"{sim.law[0]:.3g} m, v_max = {sim.speed_limit:.3g} m/s): the run would take over "
+        f"{1.0 / sim._dt:.3g} steps per simulated second. The smallest step is that of the "
+        f"particle at {_place(sim, i)}: speed {math.hypot(f[VX, i], f[VY, i]):.3g} m/s, "
+        f"acceleration {math.hypot(f[AX, i], f[AY, i]):.3g} m/s**2, depth {f[H, i]:.3g} m"
+        f"{detail}"
+    )
