@@ -5,6 +5,7 @@ acting against the velocity; the integrator applies it with the friction clamp, 
 stop a particle but never reverse it. Units are SI throughout.
 """
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,8 +16,13 @@ BINGHAM = 1
 VOELLMY = 2
 
 
-def _check(name, value, low=None, high=None, low_open=False):
+def _check(law, name, low=None, high=None, low_open=False):
+    """Check the number ``law.name`` and store it as a float (the dataclasses are frozen)."""
+    value = getattr(law, name)
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number, got {value!r}")
     value = float(value)
+    object.__setattr__(law, name, value)
     if not math.isfinite(value):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     if low is not None and (value < low or (low_open and value == low)):
@@ -56,6 +62,10 @@ class Frictional:
     Traceback (most recent call last):
     ...
     ValueError: tan_phi must be >= 0.0, got -0.1
+    >>> Frictional(tan_phi="0.3")
+    Traceback (most recent call last):
+    ...
+    ValueError: tan_phi must be a number, got '0.3'
     """
 
     tan_phi: float
@@ -65,12 +75,12 @@ class Frictional:
     b_fact: float = 0.0
 
     def __post_init__(self):
-        _check("tan_phi", self.tan_phi, low=0.0)
+        _check(self, "tan_phi", low=0.0)
         if self.tan_delta is not None:
-            _check("tan_delta", self.tan_delta, low=0.0)
-        _check("pw_rel", self.pw_rel, low=0.0, high=1.0)
-        _check("hw_rel", self.hw_rel, low=0.0, high=1.0)
-        _check("b_fact", self.b_fact, low=0.0)
+            _check(self, "tan_delta", low=0.0)
+        _check(self, "pw_rel", low=0.0, high=1.0)
+        _check(self, "hw_rel", low=0.0, high=1.0)
+        _check(self, "b_fact", low=0.0)
 
     @property
     def tan_basal(self):
@@ -120,9 +130,14 @@ class Bingham:
     in_plane_stress: bool = True
 
     def __post_init__(self):
-        _check("yield_stress", self.yield_stress, low=0.0)
-        _check("viscosity", self.viscosity, low=0.0)
-        if self.closure not in ("cubic", "quadratic"):
+        _check(self, "yield_stress", low=0.0)
+        _check(self, "viscosity", low=0.0)
+        if not isinstance(self.in_plane_stress, bool | np.bool_):
+            raise ValueError(
+                f"in_plane_stress must be True or False, got {self.in_plane_stress!r}"
+            )
+        object.__setattr__(self, "in_plane_stress", bool(self.in_plane_stress))
+        if not isinstance(self.closure, str) or self.closure not in ("cubic", "quadratic"):
             raise ValueError(f"closure must be 'cubic' or 'quadratic', got {self.closure!r}")
         if self.yield_stress == 0.0 and self.viscosity == 0.0:
             raise ValueError("yield_stress and viscosity cannot both be zero")
@@ -161,8 +176,8 @@ class Voellmy:
     xi: float
 
     def __post_init__(self):
-        _check("mu", self.mu, low=0.0)
-        _check("xi", self.xi, low=0.0, low_open=True)
+        _check(self, "mu", low=0.0)
+        _check(self, "xi", low=0.0, low_open=True)
 
     def engine_parameters(self):
         return VOELLMY, np.array([self.mu, self.xi, 0.0, 0.0], dtype=np.float64)

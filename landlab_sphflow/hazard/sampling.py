@@ -334,12 +334,9 @@ def member_rheology(row):
     for name in own:
         if name in row:
             value = row[name]
-            if name in ("closure",):
-                kwargs[name] = str(value)
-            elif name == "in_plane_stress":
-                kwargs[name] = bool(value)
-            else:
-                kwargs[name] = _number(name, value)
+            # text and flags go as they are: the law checks them ("false" is not False)
+            kwargs[name] = value if name in ("closure", "in_plane_stress") else _number(
+                name, value)
     try:
         return RHEOLOGY_LAWS[law_name](**kwargs)
     except TypeError as error:  # a required parameter left out
