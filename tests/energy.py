@@ -135,14 +135,14 @@ class EnergyAudit:
     n_particles: int
     release_top: float
     e_floor: float
-    times: list = field(default_factory=list)
-    total: list = field(default_factory=list)
-    potential: list = field(default_factory=list)
-    kinetic: list = field(default_factory=list)
-    depth: list = field(default_factory=list)
-    outflow: list = field(default_factory=list)
-    outflow_potential: list = field(default_factory=list)
-    fastest: list = field(default_factory=list)
+    times: list = field(default_factory=list, repr=False)
+    total: list = field(default_factory=list, repr=False)
+    potential: list = field(default_factory=list, repr=False)
+    kinetic: list = field(default_factory=list, repr=False)
+    depth: list = field(default_factory=list, repr=False)
+    outflow: list = field(default_factory=list, repr=False)
+    outflow_potential: list = field(default_factory=list, repr=False)
+    fastest: list = field(default_factory=list, repr=False)
     worst_ratio: float = 0.0
     worst: dict = field(default_factory=dict)
     head_gain: float = -math.inf
