@@ -23,8 +23,7 @@ Per case:
 Metrics against AvaFrame's (stored) peak files: footprint IoU (peak thickness > 0.1 m, both
 slope-normal), travel angle of each, median peak thickness over each footprint and their
 ratio, median peak speed over each footprint (ours: ``runout__peak_velocity`` as the engine
-writes it, and that / cos(slope), an approximation of the along-surface speed while the
-field is horizontal), the energy audit's largest gain and worst free-fall ratio, steps, wall
+writes it: the speed along the surface, as AvaFrame's), the energy audit's largest gain and worst free-fall ratio, steps, wall
 time, the wall-time ratio AvaFrame / ours, and the issue's pass/fail per criterion. A PNG of
 the two footprints per case goes to ``--out`` (default a new folder under /tmp).
 """
@@ -147,9 +146,6 @@ def report_case(case, metrics, audit, verdict, ava_info, agreement):
         f"  {'median peak speed (m/s), field as written':<44} {m['median_speed_ours']:>10.2f} "
         f"{m['median_speed_ava']:>10.2f} {m['speed_ratio']:>10.3f}  {ISSUE['speed']}: "
         f"{'pass' if verdict['speed'] else 'FAIL'}",
-        f"  {'  field / cos(slope) (approx. along-surface)':<44} "
-        f"{m['median_speed_ours_over_cos']:>10.2f} {m['median_speed_ava']:>10.2f} "
-        f"{m['speed_ratio_over_cos']:>10.3f}",
         f"  {'worst speed / free fall (along surface)':<44} {audit.worst_ratio:>10.3f} "
         f"{'':>10} {'':>10}  {ISSUE['energy']}: {'pass' if verdict['energy'] else 'FAIL'}",
         f"  {'largest energy gain (% of available)':<44} {100 * audit.max_gain:>10.2f}",
@@ -249,8 +245,7 @@ def main(argv=None):
     print(f"Real DEMs, dry Coulomb tan phi 0.4, density 200, default spacing; wall budget "
           f"{args.wall_budget:g} s per case; warm-up {compile_s:.1f} s; load average after "
           f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    print("speed field: runout__peak_velocity as the engine writes it (horizontal before "
-          "the along-surface change of issue 15)")
+    print("speed field: runout__peak_velocity, the speed along the surface (as AvaFrame's)")
     for report in reports:
         print(report)
     (out / "real_terrain.json").write_text(json.dumps(summary, indent=2, default=float))

@@ -13,7 +13,6 @@ from scipy import ndimage
 ACTIVE = 0
 WALL = 1
 OPEN = 2
-CURVATURE_SMOOTHING = float(__import__("os").environ.get("SPHFLOW_CURV", "0"))
 HAS_WALLS = 4
 """Entry of ``Terrain.geometry`` (``[x0, y0, dx, dy, has_walls]``): 1.0 if any node is a
 wall, else 0.0 (no mirror ghosts are ever needed then)."""
@@ -80,12 +79,9 @@ class Terrain:
         zy, zx = np.gradient(z, dy, dx)
         zyy, zyx = np.gradient(zy, dy, dx)
         zxy, zxx = np.gradient(zx, dy, dx)
-        hessian = [zxx, 0.5 * (zxy + zyx), zyy]
-        if CURVATURE_SMOOTHING > 0.0:
-            hessian = [ndimage.gaussian_filter(part, CURVATURE_SMOOTHING, mode="nearest")
-                       for part in hessian]
-        self.surfaces = np.ascontiguousarray(np.stack([z, zx, zy, *hessian]),
-                                             dtype=np.float64)
+        self.surfaces = np.ascontiguousarray(
+            np.stack([z, zx, zy, zxx, 0.5 * (zxy + zyx), zyy]), dtype=np.float64
+        )
         self.geometry = np.array([x0, y0, dx, dy, float((self.kind == WALL).any())],
                                  dtype=np.float64)
         self.wall_distance = wall_distance(self.kind)

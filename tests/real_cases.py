@@ -132,9 +132,8 @@ def compare(case, peak_depth_vertical, peak_speed, ava_pft=None, ava_pfv=None):
     ``runout__peak_velocity``; AvaFrame's fields default to the stored ones. Returns a dict:
     ``iou``, ``angle_ours``/``angle_ava`` (deg) with their distances and drops,
     ``median_thickness_ours``/``_ava`` and their ratio, ``median_speed_ours`` (the field as
-    given), ``median_speed_ours_over_cos`` (the field / cos(theta): the along-surface speed
-    if the field is horizontal and the motion runs down the fall line, an approximation),
-    ``median_speed_ava``, the footprints' node counts and the footprints themselves.
+    given: along the surface, as AvaFrame's), ``median_speed_ava``, the footprints' node
+    counts and the footprints themselves.
     """
     grid = case.grid
     at = grid.at_node
@@ -163,7 +162,6 @@ def compare(case, peak_depth_vertical, peak_speed, ava_pft=None, ava_pfv=None):
         "median_thickness_ours": median(ours_normal, ours),
         "median_thickness_ava": median(ava_pft, ava),
         "median_speed_ours": median(speed, ours),
-        "median_speed_ours_over_cos": median(speed / case.cos_slope, ours),
         "median_speed_ava": median(ava_pfv, ava),
         "footprint_ours": ours,
         "footprint_ava": ava,
@@ -171,6 +169,4 @@ def compare(case, peak_depth_vertical, peak_speed, ava_pft=None, ava_pfv=None):
     }
     result["thickness_ratio"] = result["median_thickness_ours"] / result["median_thickness_ava"]
     result["speed_ratio"] = result["median_speed_ours"] / result["median_speed_ava"]
-    result["speed_ratio_over_cos"] = (result["median_speed_ours_over_cos"]
-                                      / result["median_speed_ava"])
     return result
