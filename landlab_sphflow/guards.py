@@ -177,7 +177,7 @@ def time_step_message(sim, when):
         f"SPHRunout: the time step fell to {sim._dt:.3g} s {when}, below its floor of "
         f"{sim.time_step_floor:.3g} s = {TIME_STEP_FLOOR:g} ell0 / v_max (ell0 = "
         f"{sim.law[0]:.3g} m, v_max = {sim.speed_limit:.3g} m/s): the run would take over "
-        f"{1.0 / sim._dt:.3g} steps per simulated second. The smallest step is that of the "
+        f"{1.0 / max(sim._dt, 1e-300):.3g} steps per simulated second. The smallest step is that of the "
         f"particle at {_place(sim, i)}: speed {math.hypot(f[VX, i], f[VY, i]):.3g} m/s, "
         f"acceleration {math.hypot(f[AX, i], f[AY, i]):.3g} m/s**2, depth {f[H, i]:.3g} m"
         f"{detail}"

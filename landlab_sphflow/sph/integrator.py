@@ -70,8 +70,10 @@ def particle_time_step(fields, i, physics, stress, cell):
     accel = magnitude(fields[AX, i], fields[AY, i])
     if accel > 0.0:
         dt = min(dt, 0.25 * math.sqrt(ell / accel))
-        # the drift uses the kicked speed, at most speed + accel dt / 2
-        dt = min(dt, (math.sqrt(speed * speed + 2.0 * accel * reach) - speed) / accel)
+        # the drift uses the kicked speed, at most speed + accel dt / 2: the root of
+        # speed dt + accel dt**2 / 2 = reach, written without cancellation (a fast particle
+        # with a tiny acceleration would otherwise get dt = 0)
+        dt = min(dt, 2.0 * reach / (math.sqrt(speed * speed + 2.0 * accel * reach) + speed))
     elif speed > 0.0:
         dt = min(dt, reach / speed)
     if stress is not None:
