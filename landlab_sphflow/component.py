@@ -96,7 +96,8 @@ class SPHRunout(Component):
         has fallen to this fraction of its peak over the event (AvaFrame's kinetic-energy
         stopping criterion; 0 turns it off). It ends events whose last stragglers keep
         sliding on slopes steeper than their friction angle; the mass is then put at rest
-        where it is.
+        where it is. It can also freeze a mass that still creeps towards its yield state
+        (a Bingham slump): set 0 where that state matters.
     progress : bool, optional
         Show a progress bar (simulated time) during whole-event runs, and say so (once
         per process) where the numba engine is about to compile (about 30 s with an

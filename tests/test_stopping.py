@@ -14,12 +14,18 @@ pytestmark = pytest.mark.slow
 
 
 def test_bingham_dam_break_deposit():
+    """The slump stops at its yield state with eq. 52's distal profile and stays there.
+
+    The kinetic-energy criterion is off (``stop_kinetic_fraction=0``): it would freeze the
+    slump while it still creeps towards its yield state (at 1 % of the peak kinetic energy
+    it moved 0.30 m more in 10 s once stepped on), and eq. 52 is the profile at that state.
+    """
     rho, tau_y, mu = 1000.0, 1.0e4, 3000.0
     grid = channel_grid(0.0, 30.0, 2.0, 0.5, left="wall", right="wall")
     source = (grid.x_of_node < 5.0) & (grid.status_at_node == 0)
     sph = SPHRunout(grid, source_mask=source, source_thickness=10.0, density=rho,
                     rheology=Bingham(yield_stress=tau_y, viscosity=mu), particle_spacing=0.25,
-                    max_duration=120.0)
+                    max_duration=120.0, stop_kinetic_fraction=0.0)
     sph.run_one_step()
     assert sph.at_rest and sph.elapsed_time < 120.0, f"still moving at {sph.elapsed_time} s"
     assert sph.volume_balance.relative_error < 1e-10
