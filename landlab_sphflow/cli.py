@@ -214,6 +214,10 @@ RUN_OPTIONS = {
         "type": float, "metavar": "F", "help": "the event also ends once the kinetic energy "
                                                "has fallen to F times its peak (default "
                                                "0.01; 0: off)"}),
+    "--max-particle-growth": ("run", "max_particle_growth", {
+        "type": float, "metavar": "G", "help": "particles split where the flow thins, up "
+                                               "to G times those seeded (default 1: "
+                                               "off)"}),
     "--entrainment-coefficient": ("run", "entrainment_coefficient", {
         "type": float, "metavar": "E", "help": "erosion coefficient E_s, 1/m (default 0: "
                                                "none; needs --soil-depth)"}),

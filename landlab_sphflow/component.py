@@ -39,6 +39,7 @@ _KEYWORDS = (
     "depth_threshold",
     "rest_speed",
     "stop_kinetic_fraction",
+    "max_particle_growth",
     "progress",
     "entrainment_coefficient",
     "erodible_depth",
@@ -98,6 +99,14 @@ class SPHRunout(Component):
         sliding on slopes steeper than their friction angle; the mass is then put at rest
         where it is. It can also freeze a mass that still creeps towards its yield state
         (a Bingham slump): set 0 where that state matters.
+    max_particle_growth : float, optional
+        Where the flow thins, particles split to keep its resolution (a dam-break tip, a
+        spreading sheet; :mod:`~landlab_sphflow.sph.splitting`), until the run holds this
+        many times the particles it seeded; 1 (the default) turns splitting off. 2 sharpens
+        dam-break fronts on the grid fields (``benchmarks/fronts.py``: the Ritter front at
+        1 % of the reservoir depth -6 % instead of -24 %) at the cost of the particles it
+        adds; on the real avalanche DEMs of ``benchmarks/real_terrain.py`` it tripled the
+        wall time and left the hazard metrics as they were (see ``docs/physics.md``).
     progress : bool, optional
         Show a progress bar (simulated time) during whole-event runs, and say so (once
         per process) where the numba engine is about to compile (about 30 s with an
@@ -194,6 +203,7 @@ class SPHRunout(Component):
         depth_threshold=0.05,
         rest_speed=1e-3,
         stop_kinetic_fraction=0.01,
+        max_particle_growth=1.0,
         progress=False,
         entrainment_coefficient=0.0,
         erodible_depth=None,
@@ -234,6 +244,12 @@ class SPHRunout(Component):
         if stop_kinetic_fraction >= 1.0:
             raise ValueError(
                 f"stop_kinetic_fraction must be < 1, got {stop_kinetic_fraction!r}"
+            )
+        max_particle_growth = positive("max_particle_growth", max_particle_growth)
+        if max_particle_growth < 1.0:
+            raise ValueError(
+                f"max_particle_growth must be >= 1 (1: no splitting), got "
+                f"{max_particle_growth!r}"
             )
         self._progress = bool(progress)
         coefficient = positive("entrainment_coefficient", entrainment_coefficient,
@@ -296,6 +312,7 @@ class SPHRunout(Component):
         self._sim = Simulation(terrain, x, y, volume, spacing, rheology, density,
                                fluid_density, depth_threshold, rest_speed,
                                stop_kinetic_fraction=stop_kinetic_fraction,
+                               max_particle_growth=max_particle_growth,
                                saturation=particle_saturation,
                                entrainment_coefficient=coefficient,
                                erodible_volume=erodible)

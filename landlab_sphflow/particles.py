@@ -18,7 +18,8 @@ HWREL = 24
 """Row of each particle's saturated fraction h_w / h (the rheology's hw_rel, or sampled from
 hydrology fields at its source node)."""
 PID = 25
-"""Row holding each particle's index at seeding: the engine reorders columns by cell."""
+"""Row holding each particle's id: its index at seeding, or for a daughter of a split the
+next free number (the engine reorders columns by cell)."""
 ZS, ZX, ZY = 26, 27, 28
 """Rows of the basal surface's elevation Z and gradient (Z_x, Z_y) at each particle, sampled
 at the last rate evaluation: the particle's vertical velocity along the surface is
@@ -31,7 +32,10 @@ PAIR_WORK, BASAL_WORK = 30, 31
 """Rows of the work per unit mass (m**2/s**2) done on each particle since its release by the
 pair forces (pressure, artificial viscosity, Bingham stresses) and by the basal resistance
 (never positive): the two terms that change ``ENERGY``."""
-N_FIELDS = 32
+GENERATION = 32
+"""Row of the number of times each particle's line was split (see
+:mod:`~landlab_sphflow.sph.splitting`): 0 for a seeded particle."""
+N_FIELDS = 33
 
 (CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CPF, CH, CSXX, CSXY,
  CSYY, CCHANGES) = range(16)
@@ -81,19 +85,22 @@ class ParticleState:
         Initial smoothing lengths (m).
     saturation : float or array_like, optional
         Saturated fraction h_w / h of each particle's column (hw_rel), in [0, 1].
+    capacity : int, optional
+        Most real particles the run may hold (default: those given).
     """
 
-    def __init__(self, x, y, volume, smoothing_length, saturation=0.0):
+    def __init__(self, x, y, volume, smoothing_length, saturation=0.0, capacity=None):
         n = len(x)
         self.n = n
-        columns = max(GHOST_FACTOR * n, 1)
+        self.next_id = n
+        """Id the next particle made by a split takes (the seeded ones are 0 .. n - 1)."""
+        capacity = max(n if capacity is None else int(capacity), n)
+        self.capacity = capacity
+        """Real particles the arrays have room for (splits add some, see
+        :mod:`~landlab_sphflow.sph.splitting`; pages cost memory once the engine writes
+        them)."""
+        columns = max(GHOST_FACTOR * capacity, 1)
         self.fields = lazy_zeros((N_FIELDS, columns), np.float64)
-        self.fields[X, :n] = x
-        self.fields[Y, :n] = y
-        self.fields[VOL, :n] = volume
-        self.fields[ELL, :n] = smoothing_length
-        self.fields[HWREL, :n] = saturation
-        self.fields[PID, :n] = np.arange(n)
         self.status = lazy_zeros(columns, np.int8)  # zero is FLOWING
         self.cell_of = lazy_zeros(columns, np.int32)
         self.order = lazy_zeros(columns, np.int32)
@@ -103,9 +110,15 @@ class ParticleState:
         # one-sided lists (see sph.neighbours): counts, first slots, entries; reverse lists
         self.pair_count = lazy_zeros(columns, np.int32)
         self.pair_start = lazy_zeros(columns + 1, np.int64)
-        self.partners = lazy_zeros(ONE_SIDED_PER_PARTICLE * columns // GHOST_FACTOR, np.int32)
-        self.reverse_start = np.zeros(n + 1, dtype=np.int64)
-        self.reverse = np.zeros(max(n // 8, 16), dtype=np.int32)
+        self.partners = lazy_zeros(ONE_SIDED_PER_PARTICLE * capacity, np.int32)
+        self.reverse_start = np.zeros(capacity + 1, dtype=np.int64)
+        self.reverse = np.zeros(max(capacity // 8, 16), dtype=np.int32)
+        self.fields[X, :n] = x
+        self.fields[Y, :n] = y
+        self.fields[VOL, :n] = volume
+        self.fields[ELL, :n] = smoothing_length
+        self.fields[HWREL, :n] = saturation
+        self.fields[PID, :n] = np.arange(n)
 
     def row(self, index):
         """View of one field for the real particles (in the engine's current order)."""
@@ -118,7 +131,8 @@ class ParticleState:
     def to_dataset(self):
         """Real particles still in the domain as an ``xarray.Dataset`` (one row each).
 
-        Rows are in seeding order; the ``particle`` coordinate is the index at seeding.
+        Rows are in order of ``particle``: the index at seeding (0 .. n - 1), then the
+        daughters of splits numbered on from there as they were made.
         """
         live = np.flatnonzero(self.live)
         keep = live[np.argsort(self.fields[PID, live], kind="stable")]
@@ -144,6 +158,7 @@ class ParticleState:
             "basal_pore_pressure": (f[P1], "Pa", "basal excess pore pressure P1"),
             "saturated_fraction": (f[HWREL], "1", "saturated basal layer over depth, h_w / h"),
             "smoothing_length": (f[ELL], "m", "SPH smoothing length"),
+            "split_generation": (f[GENERATION], "1", "times the particle's line was split"),
         }
         ds = xr.Dataset(
             {

@@ -65,6 +65,7 @@ fluid_density = 1000.0       # kg/m3
 depth_threshold = 0.05       # m: flow deeper than this reaches a node (arrival, peaks)
 rest_speed = 0.001           # m/s: the event ends once no particle is faster
 stop_kinetic_fraction = 0.01 # ... or once the kinetic energy is this fraction of its peak
+max_particle_growth = 1.0    # > 1: thinning flow splits particles, up to this many times as seeded
 entrainment_coefficient = 0.0   # 1/m; > 0 needs [soil] depth
 update_topography = false    # take source and erosion out of the terrain, add the deposit
 source_in_topography = false # true: the DEM includes the released mass (pre-failure DEM)
@@ -90,7 +91,7 @@ SECTIONS = {
     "rheology": {"law", "tan_phi", "tan_delta", "pw_rel", "hw_rel", "b_fact",
                  "yield_stress", "viscosity", "closure", "in_plane_stress", "mu", "xi"},
     "run": {"particle_spacing", "max_duration", "density", "fluid_density",
-            "depth_threshold", "rest_speed", "stop_kinetic_fraction",
+            "depth_threshold", "rest_speed", "stop_kinetic_fraction", "max_particle_growth",
             "entrainment_coefficient", "update_topography",
             "source_in_topography", "output_interval"},
     "output": {"directory", "name", "geotiff", "ascii", "maps", "path", "animation",

@@ -20,10 +20,10 @@ from .guards import (
 from .interrupts import check_wall_clock, deferred_signals
 from .ledger import VolumeBalance
 from .mapping import FOOTPRINT_NODES, window_depth_and_speed
-from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ParticleState
+from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ZS, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
-from .sph.evaluation import DT_FLOOR, SPEED_LIMIT, evaluate_rates
+from .sph.evaluation import DT_FLOOR, HEAD, SPEED_LIMIT, evaluate_rates
 from .sph.integrator import advance, finish_step
 from .sph.kernels import lattice_self_correction
 
@@ -31,17 +31,20 @@ GRAVITY = 9.81
 CFL_NUMBER = 0.3
 MAX_SMOOTHING_GROWTH = 20.0
 """Smoothing lengths may grow to this many times their initial value in thinning flow."""
-SMOOTHING_EXPONENT = 1.0
-"""ell ~ (V/h)**exponent. 1 keeps the kernel wider than the particle spacing along the
-direction of stretching when a flow thins in one direction only (a channel, a front);
-0.5 would only keep the neighbour count of isotropic thinning, and fronts in channels
-then lose their neighbours and lag (measured: 29 % short on the dry dam break)."""
+SMOOTHING_EXPONENT = 0.5
+"""ell ~ (V/h)**exponent: the smoothing length follows the spacing sqrt(V/h) of the
+particles, so a particle keeps its number of neighbours as the flow thins or thickens
+(where it thins, particles may also split, :mod:`~landlab_sphflow.sph.splitting`)."""
+SPLIT_AREA = 2.0
+"""A flowing particle splits once its column covers this many seeding cells."""
+SPLIT_GENERATIONS = 3
+"""Times a particle's line may split: a seeded particle ends as at most 4**3 = 64."""
 STEPS_PER_CALL = 100
+"""Steps of one call of the engine: between two, the driver books the chunk, delivers
+signals that came during it and checks the limits and the wall clock."""
 SELF_DEPTH_CORRECTION = lattice_self_correction(SMOOTHING_RATIO)
 """Fraction of its own kernel weight a particle's SPH depth leaves out: the seeding
 lattice then sums to the released thickness exactly."""
-"""Steps of one call of the engine: between two, the driver books the chunk, delivers
-signals that came during it and checks the limits and the wall clock."""
 
 
 class Simulation:
@@ -64,6 +67,8 @@ class Simulation:
         An event ends once no particle is faster than this (m/s).
     stop_kinetic_fraction : float
         ... or once the mass's kinetic energy has fallen to this fraction of its peak.
+    max_particle_growth : float
+        Splits stop once the run holds this many times the particles it seeded (1: none).
     saturation : float or ndarray, optional
         Saturated fraction h_w / h of each particle (default: the rheology's ``hw_rel``).
     entrainment_coefficient : float, optional
@@ -79,22 +84,25 @@ class Simulation:
     """
 
     def __init__(self, terrain, x, y, volume, spacing, rheology, density, fluid_density,
-                 depth_threshold, rest_speed=1e-3, stop_kinetic_fraction=0.0, saturation=None,
-                 entrainment_coefficient=0.0, erodible_volume=None):
+                 depth_threshold, rest_speed=1e-3, stop_kinetic_fraction=0.0,
+                 max_particle_growth=1.0, saturation=None, entrainment_coefficient=0.0,
+                 erodible_volume=None):
         self.terrain = terrain
         self.rheology = rheology
         ell0 = SMOOTHING_RATIO * spacing
         if saturation is None:
             saturation = getattr(rheology, "hw_rel", 0.0)
-        self.state = ParticleState(x, y, volume, np.full(len(x), ell0), saturation)
+        max_particles = max(int(max_particle_growth * len(x)), len(x))
+        self.state = ParticleState(x, y, volume, np.full(len(x), ell0), saturation,
+                                   capacity=max_particles)
         self.physics = np.array(
             [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold, rest_speed,
-             stop_kinetic_fraction, math.inf, 0.0],
+             stop_kinetic_fraction, math.inf, 0.0, math.inf],
             dtype=np.float64,
         )
         self.law = np.array(
             [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0,
-             SELF_DEPTH_CORRECTION]
+             SELF_DEPTH_CORRECTION, SPLIT_AREA, SPLIT_GENERATIONS, max_particles]
         )
         self.rheo_kind, self.rheo = rheology.engine_parameters()
         # the in-plane stress passes are compiled and run only for a rheology that has one
@@ -129,6 +137,9 @@ class Simulation:
                     rheology, s.row(H), s.row(GN), density, fluid_density, s.row(HWREL)
                 )
                 self._dt = self._evaluate()
+        s = self.state
+        if s.n:
+            self.physics[HEAD] = GRAVITY * float(np.max(s.row(ZS) + s.row(H)))
         self.speed_limit, self.speed_height = speed_bound(terrain, self.state.row(H), GRAVITY)
         self.time_step_floor = time_step_floor(ell0, self.speed_limit)
         self.physics[SPEED_LIMIT] = self.speed_limit
@@ -203,8 +214,8 @@ class Simulation:
         """One call of the engine, booked; returns the steps it took."""
         s = self.state
         t = self.terrain
-        (self.time, self._dt, steps, outflow, self.at_rest, s.partners,
-         s.reverse) = advance(
+        (self.time, self._dt, steps, outflow, self.at_rest, s.partners, s.reverse, s.n,
+         s.next_id) = advance(
             s.fields, s.by_cell, s.status, s.n, s.cell_of, s.order, s.ghost_source,
             s.ghost_mirror, s.pair_count, s.pair_start, s.partners, s.reverse_start,
             s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
@@ -213,7 +224,7 @@ class Simulation:
             self.peak_depth, self.peak_speed, self.peak_flux, self.arrival, self.touched,
             stop_at_rest,
             self.entrainment_coefficient,
-            self.erodible_volume, self.eroded_volume, self.kinetic,
+            self.erodible_volume, self.eroded_volume, self.kinetic, s.next_id,
         )
         self.n_steps += steps
         self.outflow += outflow

@@ -257,18 +257,26 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
     active = terrain.kind == ACTIVE
     n = sph.n_particles
     audit = EnergyAudit(n_particles=n, release_top=float(release_top), e_floor=math.nan)
-    last = np.zeros(n)  # each particle's V e at the previous chunk
-    last_potential = np.zeros(n)
-    alive = np.zeros(n, dtype=bool)
+    # each particle's V e and V g Z at the previous chunk, and whether it was in the domain,
+    # by particle id (splits add ids: the arrays grow)
+    tracked = {"last": np.zeros(n), "last_potential": np.zeros(n),
+               "alive": np.zeros(n, dtype=bool)}
     booked = [0.0, 0.0]  # outflow: total, potential
 
     def record():
         start = time.perf_counter()
         ds = sph.particles
         ids = ds["particle"].values
+        size = max(int(ids.max()) + 1 if ids.size else 0, tracked["alive"].size)
+        for key, values in tracked.items():
+            if values.size < size:
+                tracked[key] = np.concatenate([values, np.zeros(size - values.size,
+                                                                values.dtype)])
+        last, last_potential, alive = (tracked["last"], tracked["last_potential"],
+                                       tracked["alive"])
         e = particle_energies(ds, terrain)
         volume = e["volume"]
-        now = np.zeros(n, dtype=bool)
+        now = np.zeros(size, dtype=bool)
         now[ids] = True
         gone = alive & ~now
         booked[0] += float(last[gone].sum())

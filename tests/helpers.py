@@ -1,11 +1,9 @@
-"""Set-ups shared by the tests: walled channels and SPH profiles along them; which loops a
-pair pass takes."""
+"""Set-ups shared by the tests: walled channels; which loops a pair pass takes."""
 import numpy as np
 from landlab import RasterModelGrid
-from numba import njit
 
 from landlab_sphflow.particles import CCHANGES, CELL, ELL, X, Y
-from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
+from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import search_window, shares_smoothing_length
 
 
@@ -29,45 +27,6 @@ def channel_grid(x_min, x_max, width, spacing, left="wall", right="open", elevat
         right == "wall", True, left == "wall", True
     )
     return grid
-
-
-def sph_depth_profile(particles, x, y, width, x_wall=None):
-    """SPH depth sum_J V_J W(|x - x_J|, l_J) at points, with the channel's mirror images.
-
-    Particles are imaged across the walls y = 0 and y = width (repeatedly, as a kernel may
-    be wider than the channel) and across a wall at x = ``x_wall``.
-    """
-    px = particles["x"].values
-    py = particles["y"].values
-    vol = particles["volume"].values
-    ell = particles["smoothing_length"].values
-    images_y = []
-    for k in range(-2, 3):
-        images_y.append(py + 2 * k * width)
-        images_y.append(-py + 2 * k * width)
-    images_x = [px] if x_wall is None else [px, 2 * x_wall - px]
-    x = np.asarray(x, dtype=float)
-    depth = np.zeros_like(x)
-    for ix in images_x:
-        for iy in images_y:
-            _add_kernel_sum(x, float(y), ix, iy, vol, ell, depth)
-    return depth
-
-
-@njit(cache=True)
-def _add_kernel_sum(x, y, px, py, vol, ell, depth):
-    for j in range(px.size):
-        if abs(py[j] - y) >= 2.0 * ell[j]:
-            continue
-        for k in range(x.size):
-            r = np.hypot(x[k] - px[j], y - py[j])
-            depth[k] += vol[j] * kernel_w(r, ell[j])
-
-
-def front_position(x, depth, threshold):
-    """Largest x where depth exceeds threshold."""
-    above = np.flatnonzero(depth > threshold)
-    return float(x[above[-1]]) if above.size else float("nan")
 
 
 def run_kinds(s, grid, cell_start, n):

@@ -270,11 +270,16 @@ def test_walled_box_keeps_its_mass(slope_deg, spacing, side):
     mask = (rows >= 4) & (rows < 4 + side) & (cols >= 2) & (cols < 2 + side)
     sph = SPHRunout(grid, source_mask=mask, source_thickness=1.0, particle_spacing=spacing,
                     rheology=Frictional(tan_phi=0.1), max_duration=30.0)
-    n = sph.n_particles
+    volume = float(sph.particles["volume"].sum())
     sph.run_one_step()
     balance = sph.volume_balance
     assert balance.outflow == 0.0, str(balance)
-    assert len(sph.particles["x"]) == n
+    # particles may split as the mass spreads; none leaves, and their volume is all there
+    p = sph.particles
+    assert float(p["volume"].sum()) == pytest.approx(volume, rel=1e-12)
+    # the active cells of the box cover [1, 17] m x [1, 17] m
+    assert bool((p["x"] > 1.0).all() and (p["x"] < 17.0).all())
+    assert bool((p["y"] > 1.0).all() and (p["y"] < 17.0).all())
 
 
 def test_thin_saturated_layer_keeps_pore_pressure_finite():

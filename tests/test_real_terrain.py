@@ -11,10 +11,8 @@ event ends by itself (within the wall budget below).
 The speed compared is ``runout__peak_velocity`` as the component writes it: the speed along
 the surface, as AvaFrame's.
 
-Only avaGar is asserted for now: on avaHit (34,212 particles) the run does not end within
-the budget (the spreading sheet's smoothing lengths grow to their cap and the pair count
-with them), and its footprint is a third of AvaFrame's; ``benchmarks/real_terrain.py``
-reports both cases.
+Both cases are asserted; ``benchmarks/real_terrain.py`` runs them side by side with a
+fresh AvaFrame run and prints the wall-time ratio.
 
 Each case runs once per session (module fixture) and every criterion is its own test.
 """
@@ -26,7 +24,7 @@ WALL_BUDGET = 600.0
 """Wall seconds of stepping per case; AvaFrame takes 24-70 s on one core."""
 
 
-@pytest.fixture(scope="module", params=[name for name in CASES if name == "avaGar"])
+@pytest.fixture(scope="module", params=list(CASES))
 def result(request):
     name = request.param
     if not (data_dir() / name / "dem.asc").is_file():

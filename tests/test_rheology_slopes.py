@@ -185,8 +185,9 @@ def test_frictional_pore_pressure_decay():
     x = sph.particles["x"].values
     middle = np.abs(x - np.median(x)) < 50.0
     duration = 6.0
+    seeded = sph.particles["particle"].values
     sph.run_one_step(dt=duration)
-    p = sph.particles
+    p = sph.particles.sel(particle=seeded)  # the layer's thinning edges may split
     hw = hw_rel * h  # the middle of the layer keeps its depth
     expected = p0 * np.exp(-b_fact * duration / (hw * hw))
     assert np.allclose(p["basal_pore_pressure"].values[middle], expected[middle], rtol=0.01)

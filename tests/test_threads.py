@@ -28,13 +28,14 @@ def bumpy_slope():
     return grid, source, thickness
 
 
-def run(threads, rheology, dt_steps):
+def run(threads, rheology, dt_steps, growth=1.0):
     previous = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
         grid, source, thickness = bumpy_slope()
         sph = SPHRunout(grid, source_mask=source, source_thickness=thickness,
-                        rheology=rheology, particle_spacing=1.0, max_duration=30.0)
+                        rheology=rheology, particle_spacing=1.0, max_duration=30.0,
+                        max_particle_growth=growth)
         for dt in dt_steps:
             sph.run_one_step(dt=dt)
         assert numba.get_num_threads() == threads
@@ -44,17 +45,20 @@ def run(threads, rheology, dt_steps):
 
 
 @pytest.mark.parametrize(
-    "rheology",
+    "rheology, growth",
     [
-        Frictional(tan_phi=0.35, pw_rel=0.6, hw_rel=0.8, b_fact=0.02),
-        Bingham(yield_stress=2000.0, viscosity=300.0),
+        (Frictional(tan_phi=0.35, pw_rel=0.6, hw_rel=0.8, b_fact=0.02), 1.0),
+        (Bingham(yield_stress=2000.0, viscosity=300.0), 1.0),
+        (Frictional(tan_phi=0.35, pw_rel=0.6, hw_rel=0.8, b_fact=0.02), 2.0),
     ],
-    ids=["frictional-pore-pressure", "bingham"],
+    ids=["frictional-pore-pressure", "bingham", "frictional-splitting"],
 )
-def test_one_and_two_threads_agree_bitwise(rheology):
+def test_one_and_two_threads_agree_bitwise(rheology, growth):
     steps = [2.0, 2.0]
-    grid1, sph1 = run(1, rheology, steps)
-    grid2, sph2 = run(2, rheology, steps)
+    grid1, sph1 = run(1, rheology, steps, growth)
+    grid2, sph2 = run(2, rheology, steps, growth)
+    if growth > 1.0:  # the splits happened
+        assert int(sph1.particles["split_generation"].max()) >= 1
 
     # the case is not trivial: many particles, many steps, the mass moved
     assert sph1.n_particles >= 200

@@ -35,13 +35,17 @@ from .simd import (
     FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, SIGNAL_TICK, signal_ticks, whole_blocks,
 )
 
-# physics: array of scalars passed to the engine (the last two: the driver's limits,
-# see landlab_sphflow.guards)
-G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED, STOP_KINETIC, SPEED_LIMIT, DT_FLOOR = range(9)
+# physics: array of scalars passed to the engine (SPEED_LIMIT, DT_FLOOR: the driver's
+# limits, see landlab_sphflow.guards; HEAD: g times the top of the released mass, the
+# most specific energy a split may give a daughter, see .splitting)
+G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED, STOP_KINETIC, SPEED_LIMIT, DT_FLOOR, HEAD = range(10)
 # smoothing-length law ell = ell0 * (V / (area h))**alpha, clipped to [min, max]; and the
 # fraction of its own kernel weight each particle's depth leaves out
-# (:func:`~landlab_sphflow.sph.kernels.lattice_self_correction`)
-ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX, SELF_DEPTH = range(6)
+# (:func:`~landlab_sphflow.sph.kernels.lattice_self_correction`); the area (in seeding
+# cells) past which a particle splits, how many times it may and the most particles a run
+# may hold (see .splitting)
+ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX, SELF_DEPTH, SPLIT_AREA, SPLIT_GENERATIONS, MAX_PARTICLES = (
+    range(9))
 # fields the pair loops read from the cell-ordered copy, and their rows there
 POSITION_ROWS = np.array([X, Y, VOL, ELL])
 POSITION_ROWS_BY_CELL = np.array([CX, CY, CVOL, CELL])
@@ -68,8 +72,12 @@ def terrain_terms(fields, i, surfaces, geometry, physics, rheo_kind):
     fields[ZY, i] = zy
     c2, g_n = normal_gravity(physics[G], zx, zy, zxx, zxy, zyy, fields[VX, i], fields[VY, i])
     fields[GN, i] = g_n
-    fields[PF, i] = pressure_coefficient(c2, g_n)
-    fields[CS, i] = wave_speed(c2, g_n, fields[H, i])
+    # the pressure takes the normal gravity of the plane tangent to the surface: the
+    # curvature term of g_n acts on the basal friction, but in the pressure gradient its
+    # cell-to-cell changes (the DEM's third derivative) would push the flow
+    g_plane = c2 * physics[G]
+    fields[PF, i] = pressure_coefficient(c2, g_plane)
+    fields[CS, i] = wave_speed(c2, g_plane, fields[H, i])
     fields[AX, i], fields[AY, i] = slope_gravity(g_n, zx, zy)
     if rheo_kind == FRICTIONAL:
         fields[P1, i] = pore_pressure_limit(fields[P1, i], g_n, fields[H, i], physics[RHO],

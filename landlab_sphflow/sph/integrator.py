@@ -32,6 +32,7 @@ from .evaluation import (
 )
 from .kernels import SUPPORT
 from .neighbours import sort_by_cell
+from .splitting import split_particles
 from .rates import (
     kick_power, kinetic_energy, pore_pressure_decay, slope_normal_depth,
 )
@@ -47,7 +48,9 @@ SORT_INTERVAL = 20
 def smoothing_length(fields, i, law):
     """ell_I = ell0 (V_I / (A0 h_I))**alpha, clipped: follows the local particle spacing."""
     ratio = fields[VOL, i] / (law[AREA] * fields[H, i])
-    if law[ALPHA] != 1.0:  # the default exponent needs no power function
+    if law[ALPHA] == 0.5:  # the default exponent: a square root, not a power function
+        ratio = math.sqrt(ratio)
+    elif law[ALPHA] != 1.0:
         ratio = ratio ** law[ALPHA]
     return min(max(law[ELL0] * ratio, law[ELL_MIN]), law[ELL_MAX])
 
@@ -234,7 +237,7 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
             partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
             rheo_kind, rheo, stress, t, t_end, dt, max_steps, acc_volume, acc_momentum,
             acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched, stop_at_rest,
-            entrainment_coefficient, erodible_volume, eroded_volume, kinetic):
+            entrainment_coefficient, erodible_volume, eroded_volume, kinetic, next_id):
     """Step until ``t_end``, ``max_steps`` steps or no particles are left.
 
     With ``stop_at_rest`` the event also ends once no particle is faster than
@@ -243,8 +246,10 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
     rest); otherwise a mass at rest keeps being stepped, held exactly by the friction
     clamp. ``kinetic`` holds ``[peak, now]`` of that energy (m**5/s**2) across calls. Expects the rates of the current state
     to be evaluated (``dt`` is the stable step they gave). Returns
-    ``(t, dt, steps, outflow, at_rest, partners, reverse)``, ``at_rest`` true when every
-    particle rests, the last two the pair-list arrays (new ones if they grew); ``dt``
+    ``(t, dt, steps, outflow, at_rest, partners, reverse, n, next_id)``, ``at_rest`` true
+    when every particle rests, ``partners, reverse`` the pair-list arrays (new ones if they
+    grew), ``n`` and ``next_id`` the particle count and next free id after the splits of
+    :mod:`.splitting` (the arrays have room for ``law[MAX_PARTICLES]``); ``dt``
     is NaN if a particle position became non-finite (the state is then left as it is).
     A step faster than ``physics[SPEED_LIMIT]`` or that leaves a step below
     ``physics[DT_FLOOR]`` ends the call too.
@@ -254,13 +259,14 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
     outflow = 0.0
     steps = 0
     at_rest = False
+    cell = min(geometry[2], geometry[3])
     while steps < max_steps and t < t_end:
         step = min(dt, t_end - t)
         kick_and_drift(fields, status, n, step, physics, rheo_kind, rheo)
         removed, invalid = apply_boundaries(fields, status, n, kind, geometry)
         outflow += removed
         if invalid > 0:
-            return t, np.nan, steps, outflow, False, partners, reverse
+            return t, np.nan, steps, outflow, False, partners, reverse, n, next_id
         if entrainment_coefficient > 0.0:
             entrain(fields, status, n, kind, geometry, step, entrainment_coefficient,
                     erodible_volume, eroded_volume)
@@ -287,4 +293,9 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
             break
         if fastest > physics[SPEED_LIMIT] or dt < physics[DT_FLOOR]:
             break  # a limit of the driver (landlab_sphflow.guards), which tells the cause
-    return t, dt, steps, outflow, at_rest, partners, reverse
+        n_before = n
+        n, next_id = split_particles(fields, status, n, kind, surfaces, geometry, law,
+                                     physics, next_id)
+        for d in range(n_before, n):  # a family shares its step: the daughters' is smaller
+            dt = min(dt, particle_time_step(fields, d, physics, stress, cell))
+    return t, dt, steps, outflow, at_rest, partners, reverse, n, next_id
