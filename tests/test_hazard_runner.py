@@ -2,6 +2,9 @@
 retries and failure records, a worker that dies, and resuming an interrupted store."""
 import functools
 import os
+import signal
+import threading
+import time
 import uuid
 
 import numpy as np
@@ -9,6 +12,7 @@ import pytest
 import xarray as xr
 from landlab import RasterModelGrid
 
+from landlab_sphflow import Frictional
 from landlab_sphflow.hazard import (
     SourceScenario,
     Uniform,
@@ -17,6 +21,7 @@ from landlab_sphflow.hazard import (
     simulate,
 )
 from landlab_sphflow.hazard.members import MEMBER_SCALARS
+from landlab_sphflow.hazard.runner import _open_client, _outcome
 
 SETTINGS = {"particle_spacing": 2.0, "max_duration": 60.0}
 
@@ -66,11 +71,50 @@ def dying_simulate(marker_dir, grid, source_mask, source_thickness, keywords):
     return simulate(grid, source_mask, source_thickness, keywords)
 
 
-def interrupting_simulate(stop_at, grid, source_mask, source_thickness, keywords):
-    """:func:`simulate`, interrupted (as by Ctrl-C) at the member with this tan_phi."""
-    if np.isclose(keywords["rheology"].tan_phi, stop_at):
+def interrupting_simulate(flag, log_dir, stop_at, grid, source_mask, source_thickness,
+                          keywords):
+    """:func:`logged_simulate`, interrupted (as by Ctrl-C) at the member with this tan_phi
+    while the file ``flag`` exists (it is removed then: the next run goes through)."""
+    if np.isclose(keywords["rheology"].tan_phi, stop_at) and os.path.exists(flag):
+        os.remove(flag)
         raise KeyboardInterrupt
+    return logged_simulate(log_dir, 1.0, grid, source_mask, source_thickness, keywords)
+
+
+def doomed_simulate(pid_dir, grid, source_mask, source_thickness, keywords):
+    """:func:`simulate`, but the member of the smallest tan_phi of :func:`table` (4) ends
+    its worker process on every try, and that of the largest waits on every try, its
+    process id in ``pid_dir``, for the test to kill its worker."""
+    tan_phi = keywords["rheology"].tan_phi
+    if tan_phi < 0.28:
+        os._exit(1)
+    if tan_phi > 0.42:
+        with open(os.path.join(pid_dir, f"{os.getpid()}-{uuid.uuid4().hex}"), "w"):
+            pass
+        time.sleep(120.0)
     return simulate(grid, source_mask, source_thickness, keywords)
+
+
+def slow_simulate(slow, grid, source_mask, source_thickness, keywords):
+    """:func:`simulate`, but the member of tan_phi ``slow`` runs a frictionless mass in a
+    closed box for a simulated day (it never comes to rest)."""
+    if np.isclose(keywords["rheology"].tan_phi, slow):
+        grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+        keywords = {**keywords, "rheology": Frictional(tan_phi=0.0), "max_duration": 86400.0,
+                    "rest_speed": 0.0}
+    return simulate(grid, source_mask, source_thickness, keywords)
+
+
+def kill_workers_that_write(pid_dir, stop):
+    """Kill (SIGKILL) every process that writes its id into ``pid_dir`` until ``stop``."""
+    killed = set()
+    while not stop.is_set():
+        for name in os.listdir(pid_dir):
+            pid = int(name.split("-")[0])
+            if pid not in killed:
+                killed.add(pid)
+                os.kill(pid, signal.SIGKILL)
+        time.sleep(0.05)
 
 
 def single_threaded_simulate(grid, source_mask, source_thickness, keywords):
@@ -93,14 +137,12 @@ def tries(log_dir):
 
 @pytest.fixture(scope="module")
 def cluster_client():
-    from distributed import Client, LocalCluster
-
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           env={"NUMBA_NUM_THREADS": "1"}, dashboard_address=None)
-    client = Client(cluster)
+    """The LocalCluster run_ensemble starts, of 2 workers; a worker's death is blamed on the
+    members it held the first time already (they then run again alone)."""
+    client, to_close = _open_client(None, 2, 0)
     yield client
-    client.close()
-    cluster.close()
+    for item in to_close:
+        item.close()
 
 
 @pytest.fixture(scope="module")
@@ -189,27 +231,116 @@ def test_interrupted_ensemble_resumes_without_rerunning(tmp_path, serial_run):
     grid, scenarios = plane()
     params = table()
     store = tmp_path / "store"
-    stop_at = float(params["tan_phi"][2])
+    flag = tmp_path / "interrupt"
+    flag.touch()
+    log_dir = tmp_path / "log"
+    log_dir.mkdir()
+    member_function = functools.partial(interrupting_simulate, str(flag), str(log_dir),
+                                        float(params["tan_phi"][2]))
     with pytest.raises(KeyboardInterrupt):
         run_ensemble(grid, scenarios, params, run_settings=SETTINGS, serial=True, store=store,
-                     progress=False,
-                     member_function=functools.partial(interrupting_simulate, stop_at))
+                     progress=False, member_function=member_function)
     finished = sorted(os.listdir(store))
     assert finished == ["member_00000.nc", "member_00001.nc"]  # one write per finished member
     stamps = {name: os.stat(store / name).st_mtime_ns for name in finished}
-    log_dir = tmp_path / "log"
-    log_dir.mkdir()
     ens = run_ensemble(grid, scenarios, params, run_settings=SETTINGS, serial=True, store=store,
-                       progress=False,
-                       member_function=functools.partial(logged_simulate, str(log_dir), 1.0))
+                       progress=False, member_function=member_function)
     assert ens.attrs["n_reused"] == 2
-    assert sum(tries(log_dir).values()) == 4  # members 2 to 5 only
+    assert sum(tries(log_dir).values()) == 2 + 4  # members 0, 1, then 2 to 5 only
     assert {name: os.stat(store / name).st_mtime_ns for name in finished} == stamps
     assert_same_results(ens, serial_run)
-    # a changed setting invalidates the stored members: all run again
+    # a changed setting or another member function invalidates the stored members
     again = run_ensemble(grid, scenarios[:1], params, serial=True, store=store, progress=False,
                          run_settings={**SETTINGS, "max_duration": 59.0})
     assert again.attrs["n_reused"] == 0
+    other = run_ensemble(grid, scenarios, params, run_settings=SETTINGS, serial=True,
+                         store=store, progress=False)  # simulate itself
+    assert other.attrs["n_reused"] == 0
+    assert_same_results(other, serial_run)
+
+
+def test_members_whose_workers_die_on_every_try_fail_alone(tmp_path, cluster_client):
+    """One member ends its worker (os._exit), one has its worker killed from outside, on
+    every try (a first death of its worker, or of one it was queued on; then two alone,
+    retries=1): both are recorded as failed, the other two finish, are stored and reduce.
+    (A worker that dask restarts may itself be lost now and then on a loaded machine; a
+    member's tries alone absorb that.)"""
+    grid, scenarios = plane()
+    params = table(4)
+    order = np.argsort(params["tan_phi"].to_numpy())
+    exits, killed = int(order[0]), int(order[-1])
+    pid_dir = tmp_path / "pids"
+    pid_dir.mkdir()
+    stop = threading.Event()
+    killer = threading.Thread(target=kill_workers_that_write, args=(str(pid_dir), stop))
+    killer.start()
+    try:
+        ens = run_ensemble(grid, scenarios[:1], params, run_settings=SETTINGS,
+                           client=cluster_client, retries=1, store=tmp_path / "store",
+                           progress=False,
+                           member_function=functools.partial(doomed_simulate, str(pid_dir)))
+    finally:
+        stop.set()
+        killer.join()
+    assert len(os.listdir(pid_dir)) >= 1  # a try got there, and was killed
+    assert sorted(ens.attrs["failed_members"]) == sorted([exits, killed])
+    for member in (exits, killed):
+        assert ens["member_status"].values[member] == "failed"
+        assert "KilledWorker" in ens["member_error"].values[member]
+        assert np.isnan(ens["runout__peak_flow_depth"].values[member]).all()
+        assert (tmp_path / "store" / f"member_{member:05d}.failed.json").exists()
+    ok = [m for m in range(4) if m not in (exits, killed)]
+    assert list(ens["member_status"].values[ok]) == ["ok", "ok"]
+    assert ens.attrs["n_members_used"] == 2
+    for member in ok:
+        assert (tmp_path / "store" / f"member_{member:05d}.nc").exists()
+        alone = run_ensemble(grid, scenarios[:1], params.iloc[[member]], serial=True,
+                             run_settings=SETTINGS, progress=False, reductions=None)
+        np.testing.assert_array_equal(ens["runout__deposit_thickness"].values[member],
+                                      alone["runout__deposit_thickness"].values[0])
+
+
+def test_a_member_past_its_timeout_fails_and_is_not_retried(tmp_path):
+    grid, scenarios = plane()
+    params = table()
+    slow = int(np.argmax(params["tan_phi"].to_numpy()))
+    start = time.perf_counter()
+    ens = run_ensemble(grid, scenarios[:1], params, run_settings=SETTINGS, serial=True,
+                       retries=2, timeout=3.0, progress=False,
+                       member_function=functools.partial(slow_simulate,
+                                                         float(params["tan_phi"][slow])))
+    assert time.perf_counter() - start < 3.0 + 10.0  # the slow one once, not three times
+    assert list(ens.attrs["failed_members"]) == [slow]
+    assert "wall-clock limit of 3 s reached" in ens["member_error"].values[slow]
+    assert "timeout of the member" in ens["member_error"].values[slow]
+    assert (ens["member_status"] == "ok").sum() == 2
+
+
+def test_a_cancelled_member_is_a_failure_not_a_type_error(cluster_client):
+    future = cluster_client.submit(time.sleep, 30.0, pure=False)
+    future.cancel()
+    result, error = _outcome(future)
+    assert result is None and "Cancelled" in type(error).__name__
+
+
+def test_the_local_cluster_listens_on_localhost_only(cluster_client):
+    import psutil
+
+    cluster_client.wait_for_workers(2)  # earlier tests had workers die and restart
+
+    def sockets(process):
+        try:
+            return [c.laddr for c in process.net_connections(kind="inet")
+                    if c.status == psutil.CONN_LISTEN]
+        except psutil.Error:  # a process that has just gone
+            return []
+
+    processes = [psutil.Process()] + psutil.Process().children(recursive=True)
+    listening = {address for process in processes for address in sockets(process)}
+    dashboard = cluster_client.cluster.scheduler.http_server.port
+    assert dashboard in {address.port for address in listening}
+    assert len(listening) >= 6  # scheduler and dashboard, 2 workers and their nannies
+    assert {address.ip for address in listening} == {"127.0.0.1"}, listening
 
 
 def test_bad_input_raises_before_anything_is_written(tmp_path):

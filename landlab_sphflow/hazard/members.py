@@ -1,6 +1,6 @@
 """One ensemble member: its terrain, source scenario, run and result.
 
-The terrain is built once per ensemble (and scattered once to a cluster's workers); each
+The terrain is built once per ensemble (and sent once to each of a cluster's workers); each
 member runs ``SPHRunout`` on a copy of its grid with its own parameters and returns its
 output fields and scalars, or the NaN placeholder of a member that failed.
 """
@@ -16,6 +16,7 @@ from landlab import RasterModelGrid
 
 from ..cli import runout_metrics
 from ..component import SPHRunout
+from ..interrupts import WallClockLimit, wall_clock_limit
 from .sampling import (
     run_keywords,
     volume_factor,
@@ -143,20 +144,31 @@ def simulate(grid, source_mask, source_thickness, keywords):
     return sph
 
 
-def run_member(terrain, row, settings, fields=MEMBER_FIELDS, member_function=simulate):
+def run_member(terrain, row, settings, fields=MEMBER_FIELDS, member_function=simulate,
+               timeout=None):
     """One member: build its grid and keywords, run it, collect fields and numbers.
+
+    ``timeout`` (s of wall-clock time) stops the member's SPHRunout runs between two chunks
+    of steps once it has passed (:func:`~landlab_sphflow.interrupts.wall_clock_limit`);
+    the member then returns ``{"error": ...}``: it failed, and a retry would only time out
+    again.
 
     Returns
     -------
     dict
-        ``fields``: name to a ``(rows, cols)`` array; ``scalars``: :data:`MEMBER_SCALARS`.
+        ``fields``: name to a ``(rows, cols)`` array; ``scalars``: :data:`MEMBER_SCALARS`
+        (or ``error``: the text of the timeout).
     """
     start = time.perf_counter()
     scenario = terrain.scenarios[row["scenario"]]
     grid = terrain.make_grid()
     thickness = scenario.thickness * volume_factor(row)
     keywords = {**settings, **run_keywords(row), "progress": False}
-    sph = member_function(grid, scenario.mask, thickness, keywords)
+    try:
+        with wall_clock_limit(timeout):
+            sph = member_function(grid, scenario.mask, thickness, keywords)
+    except WallClockLimit as error:
+        return {"error": f"{error_text(error)} (timeout of the member)"}
     wall = time.perf_counter() - start
     metrics = runout_metrics(grid, terrain.elevation, scenario.mask,
                              threshold=DEPOSIT_THRESHOLD)

@@ -1,24 +1,29 @@
 """Run every member of an ensemble, in this process or on a ``dask.distributed`` cluster.
 
-Members are independent tasks. On a cluster the terrain and the source scenarios are
-scattered to the workers once (:meth:`distributed.Client.scatter`, broadcast); each task
-carries only its member's parameters. A member that raises, or whose worker dies, is
-retried (``retries``); one that fails every try is kept in the result with its error
-(``member_status`` ``"failed"``, NaN fields) instead of being dropped. With a ``store``
-directory each finished member is written at once to its own NetCDF file (a temporary file
-renamed into place, so a file is either complete or absent); a later call with the same
-store skips the members whose file holds the same parameters, terrain and settings, which
-resumes an interrupted ensemble without rerunning what had finished.
+Members are independent tasks. On a cluster the terrain and the source scenarios go to
+the workers once, as the result of a task of their own that each worker fetches when it
+first needs it (the scheduler keeps that task, so a worker that dies with the terrain does
+not take it with it: it is made again); each member's task carries only its parameters. A
+member that raises, or whose worker dies, is retried (``retries``); one that fails every
+try is kept in the result with its error (``member_status`` ``"failed"``, NaN fields)
+instead of being dropped, and the other members finish. With a ``store`` directory each
+finished member is written at once to its own NetCDF file (a temporary file renamed into
+place, so a file is either complete or absent); a later call with the same store skips the
+members whose file holds the same key (parameters, settings, terrain, member function:
+:func:`~.store.member_key`), which resumes an interrupted ensemble without rerunning what
+had finished.
 """
 import numbers
 import os
 import uuid
+import warnings
 
 import numpy as np
 import pandas as pd
 import xarray as xr
 
 from ..component import SPHRunout
+from ..inputs import positive
 from .members import (
     MEMBER_FIELDS,
     MEMBER_SCALARS,
@@ -91,57 +96,111 @@ def _check_densities(rows, settings):
             )
 
 
-def _run_serial(terrain, todo, settings, fields, member_function, retries, finish):
+def _run_serial(terrain, todo, settings, fields, member_function, retries, timeout,
+                finish):
     for member, row in todo:
-        error = None
         for _ in range(retries + 1):
             try:
-                result = run_member(terrain, row, settings, fields, member_function)
+                result = run_member(terrain, row, settings, fields, member_function, timeout)
             except Exception as caught:  # noqa: BLE001 - any error is the member's result
-                error = caught
+                result, error = None, caught
             else:
                 error = None
                 break
-        finish(member, None if error else result, error)
+        finish(member, result, error)
+
+
+def _share(terrain):
+    """The task whose result is the terrain on the workers (see the module)."""
+    return terrain
+
+
+def _outcome(future):
+    """``(result, None)`` of a finished member, ``(None, error)`` of one that failed: its
+    own error after its retries, a ``KilledWorker`` once its workers died too often, a
+    ``CancelledError``."""
+    try:
+        return future.result(), None
+    except Exception as error:  # noqa: BLE001 - whatever ended it is the member's result
+        return None, error
 
 
 def _run_distributed(client, terrain, todo, settings, fields, member_function, retries,
-                     finish):
+                     timeout, finish):
+    """Run the members on ``client``; then each one whose workers died too often, alone.
+
+    dask blames a worker's death on every member the worker held, running or waiting
+    (``KilledWorker`` once a member has been blamed more often than the scheduler's
+    ``allowed-failures``), so a member queued behind one that kills its worker can fail
+    with it. Those run again one at a time, where a death is their own, up to ``retries``
+    + 1 tries.
+    """
     from distributed import as_completed
 
-    shared = client.scatter(terrain, broadcast=True)
+    rows = dict(todo)
     run_id = uuid.uuid4().hex[:8]
-    futures, members = [], {}
-    for member, row in todo:
-        future = client.submit(run_member, shared, row, settings, fields, member_function,
-                               key=f"sphflow-member-{member}-{run_id}", retries=retries,
-                               pure=False)
-        members[future.key] = member
-        futures.append(future)
-    for future in as_completed(futures):
-        member = members[future.key]
-        if future.status == "finished":
-            finish(member, future.result(), None)
-        else:
-            finish(member, None, future.exception())
+    with warnings.catch_warnings():  # one graph holds the terrain, once: that is the point
+        warnings.filterwarnings("ignore", message="Sending large graph")
+        shared = client.submit(_share, terrain, key=f"sphflow-terrain-{run_id}", pure=False)
+
+    def submit(member, attempt):
+        return client.submit(run_member, shared, rows[member], settings, fields,
+                             member_function, timeout,
+                             key=f"sphflow-member-{member}-{run_id}-{attempt}",
+                             retries=retries, pure=False)
+
+    unfinished = set(rows)
+    killed = []
+
+    def settle(member, future, last):
+        """Book the member, or return True if its worker died and it may try again."""
+        result, error = _outcome(future)
         future.release()
+        if type(error).__name__ == "KilledWorker" and not last:
+            return True
+        finish(member, result, error)
+        unfinished.discard(member)
+        return False
+
+    try:
+        futures = {submit(member, 0): member for member in rows}
+        for future in as_completed(futures):
+            if settle(futures[future], future, last=False):
+                killed.append(futures[future])
+        for member in sorted(killed):
+            for attempt in range(1, retries + 2):
+                if not settle(member, submit(member, attempt), last=attempt == retries + 1):
+                    break
+    except Exception as error:  # noqa: BLE001 - the cluster failed: keep what finished
+        failure = RuntimeError(f"not finished, the cluster failed: {error_text(error)}")
+        for member in sorted(unfinished):
+            finish(member, None, failure)
+    finally:
+        shared.release()
 
 
-def _open_client(client, n_workers):
-    """(client, things to close): a given Client, one at an address, or a LocalCluster."""
+def _open_client(client, n_workers, retries):
+    """(client, things to close): a given Client, one at an address, or a LocalCluster.
+
+    The LocalCluster listens on this machine only (its dashboard too) and blames a member
+    for at most ``retries`` + 1 deaths of its workers.
+    """
+    import dask
     from distributed import Client, LocalCluster
 
     if client is None:
-        cluster = LocalCluster(
-            n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
-            processes=True, env={"NUMBA_NUM_THREADS": "1"}, dashboard_address=":0",
-        )
+        with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
+            cluster = LocalCluster(
+                n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                processes=True, env={"NUMBA_NUM_THREADS": "1"}, host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+            )
         client = Client(cluster)
         return client, (client, cluster)
     if isinstance(client, str):
         client = Client(client)
         return client, (client,)
-    if not hasattr(client, "submit") or not hasattr(client, "scatter"):
+    if not hasattr(client, "submit"):
         raise ValueError(
             "client must be None (a LocalCluster), a distributed.Client or a scheduler "
             f"address, got {type(client).__name__}"
@@ -151,7 +210,7 @@ def _open_client(client, n_workers):
 
 def run_ensemble(grid, sources, parameters, run_settings=None, client=None, serial=False,
                  store=None, retries=2, fields=MEMBER_FIELDS, reductions=DEFAULT_REDUCTIONS,
-                 progress=True, member_function=simulate, n_workers=None):
+                 progress=True, member_function=simulate, n_workers=None, timeout=None):
     """Run every member of an ensemble and reduce it to hazard maps.
 
     Parameters
@@ -172,15 +231,26 @@ def run_ensemble(grid, sources, parameters, run_settings=None, client=None, seri
         Where members run unless ``serial``: a Client (e.g. on a dask-jobqueue cluster), a
         scheduler address, or None for a ``LocalCluster`` of ``n_workers`` processes
         (default one per CPU), one thread each, with ``NUMBA_NUM_THREADS=1`` in the workers
-        so that they do not oversubscribe the cores. On your own cluster set
-        ``NUMBA_NUM_THREADS`` to the cores each worker thread may use.
+        so that they do not oversubscribe the cores; it and its dashboard listen on
+        127.0.0.1 only (pass a Client of your own ``LocalCluster`` for other addresses).
+        On your own cluster set ``NUMBA_NUM_THREADS`` to the cores each worker thread may
+        use, and dask's ``distributed.scheduler.allowed-failures`` to the deaths of its
+        workers a member may be blamed for (``retries`` on the LocalCluster). A scheduler
+        address is
+        trusted like code: the client sends it the terrain and the member function and
+        unpickles what comes back, so a scheduler can run anything in this process
+        (dask's security model); only connect to schedulers you control, e.g. from a
+        ``sphflow hazard`` config of your own.
     serial : bool
         Run the members one after the other in this process (no dask).
     store : str or path, optional
         Directory of one NetCDF file per finished member; resumes from it (see the module).
     retries : int
         Further tries of a member that raised (or whose worker died) before it is recorded
-        as failed.
+        as failed. A member whose workers died too often (``KilledWorker``) then runs
+        alone, up to ``retries`` + 1 times, as dask also blames the members a dying worker
+        held but was not running; dying alone each time, it is recorded as failed, and the
+        others go on.
     fields : sequence of str
         Output fields kept per member.
     reductions : HazardReductions or None
@@ -191,6 +261,30 @@ def run_ensemble(grid, sources, parameters, run_settings=None, client=None, seri
         Runs one member (see :func:`simulate`).
     n_workers : int, optional
         Size of the LocalCluster started when ``client`` is None.
+    timeout : float, optional
+        Wall-clock seconds a try of a member may take: its SPHRunout runs stop between two
+        chunks of steps once it has passed, and the member is recorded as failed (not
+        retried). None: no limit. Code of a ``member_function`` outside SPHRunout's runs is
+        not stopped.
+
+    Examples
+    --------
+    A script that starts a LocalCluster (``client=None``) must run it under
+    ``if __name__ == "__main__":``: the workers are new processes that import the script.
+    Here the members run in this process:
+
+    >>> from landlab import RasterModelGrid
+    >>> from landlab_sphflow.hazard import Uniform, run_ensemble, sample_parameters
+    >>> grid = RasterModelGrid((10, 24), xy_spacing=2.0)
+    >>> x = grid.x_of_node
+    >>> _ = grid.add_field("topographic__elevation", np.maximum(30.0 - x, 0.0) * 0.4,
+    ...                    at="node")
+    >>> mask = (x > 4.0) & (x < 10.0) & (grid.y_of_node > 6.0) & (grid.y_of_node < 12.0)
+    >>> table = sample_parameters(2, {"tan_phi": Uniform(0.3, 0.4)}, seed=1)
+    >>> ens = run_ensemble(grid, (mask, np.where(mask, 1.0, 0.0)), table, serial=True,
+    ...                    run_settings={"particle_spacing": 1.0}, progress=False)
+    >>> list(ens["member_status"].values)
+    ['ok', 'ok']
 
     Returns
     -------
@@ -232,9 +326,11 @@ def run_ensemble(grid, sources, parameters, run_settings=None, client=None, seri
         raise ValueError("member_function must be callable")
     if serial and client is not None:
         raise ValueError("serial=True runs in this process: leave client as None")
+    if timeout is not None:
+        timeout = positive("timeout", timeout)
 
     fingerprint = terrain.fingerprint()
-    keys = [member_key(row, settings, fields, fingerprint) for row in rows]
+    keys = [member_key(row, settings, fields, fingerprint, member_function) for row in rows]
     member_store = None if store is None else MemberStore(store)
     datasets, errors = {}, {}
     if member_store is not None:
@@ -251,13 +347,13 @@ def run_ensemble(grid, sources, parameters, run_settings=None, client=None, seri
                disable=not progress)
 
     def finish(member, result, error):
-        if error is None:
+        if error is None and "error" not in result:
             ds = member_dataset(terrain, result, keys[member])
             if member_store is not None:
                 member_store.save(member, ds)
             datasets[member] = ds
         else:
-            errors[member] = error_text(error)
+            errors[member] = result["error"] if error is None else error_text(error)
             if member_store is not None:
                 member_store.save_failure(member, keys[member], errors[member])
         bar.update(1)
@@ -267,12 +363,13 @@ def run_ensemble(grid, sources, parameters, run_settings=None, client=None, seri
         if not todo:
             pass
         elif serial:
-            _run_serial(terrain, todo, settings, fields, member_function, retries, finish)
+            _run_serial(terrain, todo, settings, fields, member_function, retries, timeout,
+                        finish)
         else:
-            active, to_close = _open_client(client, n_workers)
+            active, to_close = _open_client(client, n_workers, retries)
             try:
                 _run_distributed(active, terrain, todo, settings, fields, member_function,
-                                 retries, finish)
+                                 retries, timeout, finish)
             finally:
                 for item in to_close:
                     item.close()
