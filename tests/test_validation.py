@@ -330,11 +330,27 @@ def test_bad_dt_changes_nothing(grid, bad):
         (Voellmy, {"mu": 0.2, "xi": -100.0}, "xi"),
         (Voellmy, {"mu": -0.2, "xi": 500.0}, "mu"),
         (Voellmy, {"mu": 0.2, "xi": np.inf}, "xi"),
+        (Frictional, {"tan_phi": "0.3"}, "tan_phi"),
+        (Frictional, {"tan_phi": True}, "tan_phi"),
+        (Frictional, {"tan_phi": 0.4, "tan_delta": "0.2"}, "tan_delta"),
+        (Frictional, {"tan_phi": 0.4, "b_fact": None}, "b_fact"),
+        (Frictional, {"tan_phi": np.array([0.4])}, "tan_phi"),
+        (Bingham, {"yield_stress": "1e3", "viscosity": 10.0}, "yield_stress"),
+        (Bingham, {"yield_stress": 1e3, "viscosity": 10.0, "closure": 3}, "closure"),
+        (Bingham, {"yield_stress": 1e3, "viscosity": 10.0, "in_plane_stress": "false"},
+         "in_plane_stress"),
+        (Voellmy, {"mu": "0.2", "xi": 500.0}, "mu"),
     ],
 )
 def test_rheology_parameters(law, kwargs, name):
     with pytest.raises(ValueError, match=r"\b" + name + r"\b"):
         law(**kwargs)
+
+
+def test_rheology_parameters_are_stored_as_floats():
+    law = Frictional(tan_phi=np.float32(0.25), pw_rel=1, b_fact=np.int64(0))
+    assert [type(v) for v in (law.tan_phi, law.pw_rel, law.b_fact)] == [float] * 3
+    assert law == Frictional(tan_phi=0.25, pw_rel=1.0)
 
 
 @pytest.mark.parametrize(
