@@ -15,11 +15,17 @@ import time
 from contextlib import contextmanager
 
 _local = threading.local()
+_SIGNALS = tuple(getattr(signal, name) for name in (
+    "SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT", "SIGALRM", "SIGVTALRM", "SIGPROF", "SIGUSR1",
+    "SIGUSR2", "SIGCHLD", "SIGWINCH", "SIGPIPE", "SIGBREAK") if hasattr(signal, name))
+"""The signals that come from outside the program (a Python handler of the faults, SIGSEGV
+and the like, is left alone); reading all of them each chunk would cost ~0.1 ms."""
 
 
 @contextmanager
 def deferred_signals():
-    """Hold the signals that have a Python handler until the block ends, then run them.
+    """Hold the signals (of :data:`_SIGNALS`) that have a Python handler until the block
+    ends, then run them.
 
     A signal that arrives in the block is recorded, not handled; on leaving the block the
     original handlers are put back and called in the order the signals came, so a
@@ -47,7 +53,7 @@ def deferred_signals():
         yield
         return
     saved = {}
-    for signum in signal.valid_signals():
+    for signum in _SIGNALS:
         handler = signal.getsignal(signum)
         if callable(handler):  # SIG_DFL, SIG_IGN and C-level handlers are left alone
             saved[signum] = handler
