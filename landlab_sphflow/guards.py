@@ -60,25 +60,33 @@ def time_step_floor(ell0, v_max):
     return TIME_STEP_FLOOR * ell0 / v_max if v_max > 0.0 else 0.0
 
 
-@njit(cache=True)
-def held_at_rest(fields, status, n, physics, rheo_kind, rheo):
-    """True if every particle left stands still and its basal resistance holds it there.
+MOVING, SETTLING, HELD = range(3)
+"""What :func:`rest_state` finds: a particle moves or its resistance does not hold it;
+every particle stands still and is held, but some moved during the last step (whose rates
+were then worked out with the velocities of its first half kick: one more step at rest
+makes them exact); every particle stands still where it stood, held."""
 
-    Such a state is a fixed point of the step: the kick from rest is a dt / 2 and the clamp
-    stops it again whenever |a| <= the resistance at speed 0, for any dt; only the
-    frictional pore pressure still dissipates, which raises the resistance.
-    """
+
+@njit(cache=True)
+def rest_state(fields, status, n, physics, rheo_kind, rheo):
+    """MOVING, SETTLING or HELD (see above). HELD is a fixed point of the step: from rest
+    the kick is a dt / 2 and the clamp stops it again whenever |a| <= the resistance at
+    speed 0, for any dt, and nothing else changes but the frictional pore pressure, whose
+    dissipation only raises the resistance."""
+    settled = True
     for i in range(n):
         if status[i] == REMOVED:
             continue
         if fields[VX, i] != 0.0 or fields[VY, i] != 0.0:
-            return False
+            return MOVING
         resistance = basal_resistance(rheo_kind, rheo, fields[H, i], fields[GN, i],
                                       fields[P1, i], fields[HWREL, i], 0.0, physics[RHO],
                                       physics[RHO_W], physics[G])
         if not magnitude(fields[AX, i], fields[AY, i]) <= (1.0 - HOLD_MARGIN) * resistance:
-            return False
-    return True
+            return MOVING
+        if fields[X, i] != fields[XOLD, i] or fields[Y, i] != fields[YOLD, i]:
+            settled = False
+    return HELD if settled else SETTLING
 
 
 @njit(cache=True)

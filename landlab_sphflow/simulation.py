@@ -9,10 +9,13 @@ import time
 import numpy as np
 
 from .guards import (
+    HELD,
+    MOVING,
+    SETTLING,
     SimulationError,
     check_chunk,
-    held_at_rest,
     rest_for,
+    rest_state,
     speed_bound,
     time_step_floor,
     time_step_message,
@@ -148,9 +151,9 @@ class Simulation:
         With ``stop_at_rest`` (a whole event) it stops earlier once the mass is at rest.
         Otherwise the clock always reaches ``t_end``: a mass at rest is stepped on, so its
         pore pressure keeps dissipating and the friction clamp keeps it in place; once
-        the clamp holds every particle (:func:`~landlab_sphflow.guards.held_at_rest`) no
-        step can move one, and the clock goes straight to ``t_end`` with the pore
-        pressure dissipated over the interval.
+        the clamp holds every particle where it stood a step before
+        (:func:`~landlab_sphflow.guards.rest_state`) no step can move one, and the clock
+        goes straight to ``t_end`` with the pore pressure dissipated over the interval.
 
         The engine runs in chunks of :data:`STEPS_PER_CALL` steps; a signal (Ctrl-C) that
         comes during one is delivered once the chunk is booked, so an interrupted run is
@@ -170,11 +173,16 @@ class Simulation:
                          else min(STEPS_PER_CALL, max_steps - taken))
                 if chunk <= 0:
                     break
+                rest = MOVING
+                if not stop_at_rest and self.at_rest:
+                    rest = rest_state(s.fields, s.status, s.n, self.physics, self.rheo_kind,
+                                      self.rheo)
+                    if rest == SETTLING:
+                        chunk = 1  # then look again
                 check_wall_clock(f"at t = {self.time:.6g} s (step {self.n_steps})")
                 t_before = self.time
                 with deferred_signals():  # the state changes only in here
-                    if not stop_at_rest and self.at_rest and held_at_rest(
-                            s.fields, s.status, s.n, self.physics, self.rheo_kind, self.rheo):
+                    if rest == HELD:
                         rest_for(s.fields, s.status, s.n, self.rheo_kind, self.rheo,
                                  t_end - self.time)
                         self.time = t_end

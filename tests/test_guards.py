@@ -87,7 +87,7 @@ def test_a_mass_held_at_rest_skips_its_steps():
     start = time.perf_counter()
     sph.run_one_step(dt=1e7)
     assert time.perf_counter() - start < 5.0  # without the skip: ~1.4 steps a second
-    assert sph.n_steps == steps
+    assert sph.n_steps <= steps + 1  # a step where the event froze the mass, then held
     assert sph.elapsed_time == clock + 1e7
     after = sph.particles
     for name in ("x", "y", "vx", "vy", "flow_depth"):
@@ -97,25 +97,43 @@ def test_a_mass_held_at_rest_skips_its_steps():
     assert sph.volume_balance.relative_error < 1e-10
 
 
-def test_the_pore_pressure_of_a_held_layer_keeps_dissipating_exactly():
-    b_fact, hw_rel = 0.02, 1.0
+def held_layer(b_fact=0.02, hw_rel=1.0):
+    """A saturated layer at rest in a closed box."""
     grid = RasterModelGrid((8, 8), xy_spacing=1.0)
     grid.add_zeros("topographic__elevation", at="node")
     grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
-    sph = SPHRunout(grid, source_mask=grid.status_at_node == 0, source_thickness=1.0,
-                    particle_spacing=0.5,
-                    rheology=Frictional(tan_phi=0.5, pw_rel=0.6, hw_rel=hw_rel, b_fact=b_fact))
+    return SPHRunout(grid, source_mask=grid.status_at_node == 0, source_thickness=1.0,
+                     particle_spacing=0.5,
+                     rheology=Frictional(tan_phi=0.5, pw_rel=0.6, hw_rel=hw_rel,
+                                         b_fact=b_fact))
+
+
+def test_the_pore_pressure_of_a_held_layer_keeps_dissipating_exactly():
+    b_fact, hw_rel = 0.02, 1.0
+    sph = held_layer(b_fact, hw_rel)
     p0 = sph.particles.basal_pore_pressure.values.copy()
     h = sph.particles.flow_depth.values
     sph.run_one_step(dt=1.0)  # stepped: the layer comes to rest
     assert sph.at_rest
     steps = sph.n_steps
-    sph.run_one_step(dt=20.0)  # held: no steps
-    assert sph.n_steps == steps
+    sph.run_one_step(dt=20.0)  # held: a step at most, to see it stay
+    assert sph.n_steps <= steps + 1
     expected = p0 * np.exp(-b_fact * sph.elapsed_time / (hw_rel * h) ** 2)
     np.testing.assert_allclose(sph.particles.basal_pore_pressure.values, expected, rtol=1e-12)
     assert sph.elapsed_time == pytest.approx(21.0)
     assert float(sph._sim.state.row(P1).min()) > 0.0
+    # the same 21 s stepped all the way (the engine's chunks without the driver's skip)
+    stepped = held_layer(b_fact, hw_rel)
+    while stepped.elapsed_time < 1.0:
+        stepped._sim._advance(1.0, 100, False)
+    while stepped.elapsed_time < sph.elapsed_time:
+        stepped._sim._advance(sph.elapsed_time, 100, False)
+    assert stepped.n_steps > sph.n_steps + 10
+    a, b = sph.particles, stepped.particles
+    for name in ("x", "y", "vx", "vy", "flow_depth"):
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+    np.testing.assert_allclose(a.basal_pore_pressure.values, b.basal_pore_pressure.values,
+                               rtol=1e-12)
 
 
 def test_wall_clock_limit_stops_between_chunks():
