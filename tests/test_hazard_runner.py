@@ -259,47 +259,6 @@ def test_interrupted_ensemble_resumes_without_rerunning(tmp_path, serial_run):
     assert_same_results(other, serial_run)
 
 
-def test_members_whose_workers_die_on_every_try_fail_alone(tmp_path, cluster_client):
-    """One member ends its worker (os._exit), one has its worker killed from outside, on
-    every try (a first death of its worker, or of one it was queued on; then two alone,
-    retries=1): both are recorded as failed, the other two finish, are stored and reduce.
-    (A worker that dask restarts may itself be lost now and then on a loaded machine; a
-    member's tries alone absorb that.)"""
-    grid, scenarios = plane()
-    params = table(4)
-    order = np.argsort(params["tan_phi"].to_numpy())
-    exits, killed = int(order[0]), int(order[-1])
-    pid_dir = tmp_path / "pids"
-    pid_dir.mkdir()
-    stop = threading.Event()
-    killer = threading.Thread(target=kill_workers_that_write, args=(str(pid_dir), stop))
-    killer.start()
-    try:
-        ens = run_ensemble(grid, scenarios[:1], params, run_settings=SETTINGS,
-                           client=cluster_client, retries=1, store=tmp_path / "store",
-                           progress=False,
-                           member_function=functools.partial(doomed_simulate, str(pid_dir)))
-    finally:
-        stop.set()
-        killer.join()
-    assert len(os.listdir(pid_dir)) >= 1  # a try got there, and was killed
-    assert sorted(ens.attrs["failed_members"]) == sorted([exits, killed])
-    for member in (exits, killed):
-        assert ens["member_status"].values[member] == "failed"
-        assert "KilledWorker" in ens["member_error"].values[member]
-        assert np.isnan(ens["runout__peak_flow_depth"].values[member]).all()
-        assert (tmp_path / "store" / f"member_{member:05d}.failed.json").exists()
-    ok = [m for m in range(4) if m not in (exits, killed)]
-    assert list(ens["member_status"].values[ok]) == ["ok", "ok"]
-    assert ens.attrs["n_members_used"] == 2
-    for member in ok:
-        assert (tmp_path / "store" / f"member_{member:05d}.nc").exists()
-        alone = run_ensemble(grid, scenarios[:1], params.iloc[[member]], serial=True,
-                             run_settings=SETTINGS, progress=False, reductions=None)
-        np.testing.assert_array_equal(ens["runout__deposit_thickness"].values[member],
-                                      alone["runout__deposit_thickness"].values[0])
-
-
 def test_a_member_past_its_timeout_fails_and_is_not_retried(tmp_path):
     grid, scenarios = plane()
     params = table()
@@ -323,10 +282,27 @@ def test_a_cancelled_member_is_a_failure_not_a_type_error(cluster_client):
     assert result is None and "Cancelled" in type(error).__name__
 
 
+def test_a_cluster_without_workers_fails_the_members_instead_of_waiting(monkeypatch):
+    from distributed import Client, LocalCluster
+
+    import landlab_sphflow.hazard.runner as runner
+
+    monkeypatch.setattr(runner, "NO_WORKERS_PATIENCE", 1.0)
+    grid, scenarios = plane()
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        start = time.perf_counter()
+        ens = run_ensemble(grid, scenarios[:1], table(2), run_settings=SETTINGS,
+                           client=client, progress=False)
+    assert time.perf_counter() - start < 30.0
+    assert list(ens["member_status"].values) == ["failed", "failed"]
+    assert "the cluster has had no worker for over 1 s" in ens["member_error"].values[0]
+
+
 def test_the_local_cluster_listens_on_localhost_only(cluster_client):
     import psutil
 
-    cluster_client.wait_for_workers(2)  # earlier tests had workers die and restart
+    cluster_client.wait_for_workers(2, timeout=120)  # earlier tests had workers die
 
     def sockets(process):
         try:
@@ -370,3 +346,46 @@ def test_member_numbers_are_recorded(serial_run):
     for name in MEMBER_SCALARS:
         assert name in serial_run and serial_run[name].dims == ("member",)
     assert (serial_run["runout_length"] > 0).all()
+
+
+def test_members_whose_workers_die_on_every_try_fail_alone(tmp_path, cluster_client):
+    """(Last in the module: the shared cluster may come out of it a worker short.)
+
+    One member ends its worker (os._exit), one has its worker killed from outside, on
+    every try (a first death of its worker, or of one it was queued on; then two alone,
+    retries=1): both are recorded as failed, the other two finish, are stored and reduce.
+    (A worker that dask restarts may itself be lost now and then on a loaded machine; a
+    member's tries alone absorb that.)"""
+    grid, scenarios = plane()
+    params = table(4)
+    order = np.argsort(params["tan_phi"].to_numpy())
+    exits, killed = int(order[0]), int(order[-1])
+    pid_dir = tmp_path / "pids"
+    pid_dir.mkdir()
+    stop = threading.Event()
+    killer = threading.Thread(target=kill_workers_that_write, args=(str(pid_dir), stop))
+    killer.start()
+    try:
+        ens = run_ensemble(grid, scenarios[:1], params, run_settings=SETTINGS,
+                           client=cluster_client, retries=1, store=tmp_path / "store",
+                           progress=False,
+                           member_function=functools.partial(doomed_simulate, str(pid_dir)))
+    finally:
+        stop.set()
+        killer.join()
+    assert len(os.listdir(pid_dir)) >= 1  # a try got there, and was killed
+    assert sorted(ens.attrs["failed_members"]) == sorted([exits, killed])
+    for member in (exits, killed):
+        assert ens["member_status"].values[member] == "failed"
+        assert "KilledWorker" in ens["member_error"].values[member]
+        assert np.isnan(ens["runout__peak_flow_depth"].values[member]).all()
+        assert (tmp_path / "store" / f"member_{member:05d}.failed.json").exists()
+    ok = [m for m in range(4) if m not in (exits, killed)]
+    assert list(ens["member_status"].values[ok]) == ["ok", "ok"]
+    assert ens.attrs["n_members_used"] == 2
+    for member in ok:
+        assert (tmp_path / "store" / f"member_{member:05d}.nc").exists()
+        alone = run_ensemble(grid, scenarios[:1], params.iloc[[member]], serial=True,
+                             run_settings=SETTINGS, progress=False, reductions=None)
+        np.testing.assert_array_equal(ens["runout__deposit_thickness"].values[member],
+                                      alone["runout__deposit_thickness"].values[0])

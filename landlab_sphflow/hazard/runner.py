@@ -15,6 +15,7 @@ had finished.
 """
 import numbers
 import os
+import time
 import uuid
 import warnings
 
@@ -48,6 +49,10 @@ from .store import MemberStore, member_key
 RUN_SETTINGS = ("particle_spacing", "max_duration", "depth_threshold", "rest_speed",
                 "density", "fluid_density")
 """SPHRunout keywords that ``run_settings`` may set for every member."""
+
+NO_WORKERS_PATIENCE = 120.0
+"""Seconds an ensemble waits on a cluster without workers before it records the members
+left as failed (a LocalCluster's nannies can give up on workers that keep dying)."""
 
 DEFAULT_REDUCTIONS = HazardReductions()
 """The maps :func:`run_ensemble` adds unless told otherwise."""
@@ -125,6 +130,32 @@ def _outcome(future):
         return None, error
 
 
+def _completed(client, futures):
+    """The futures as they finish (polled); RuntimeError once the cluster has had no
+    worker for :data:`NO_WORKERS_PATIENCE` seconds (its workers died and were not
+    replaced: waiting would never end)."""
+    pending = list(futures)
+    checked = time.monotonic()
+    without_workers = None
+    while pending:
+        done = [future for future in pending if future.done()]
+        if done:
+            pending = [future for future in pending if future not in done]
+            yield from done
+            continue
+        now = time.monotonic()
+        if now - checked > min(5.0, NO_WORKERS_PATIENCE / 2):
+            checked = now
+            if client.scheduler_info()["workers"]:
+                without_workers = None
+            elif without_workers is None:
+                without_workers = now
+            elif now - without_workers > NO_WORKERS_PATIENCE:
+                raise RuntimeError(f"the cluster has had no worker for over "
+                                   f"{NO_WORKERS_PATIENCE:g} s")
+        time.sleep(0.05)
+
+
 def _run_distributed(client, terrain, todo, settings, fields, member_function, retries,
                      timeout, finish):
     """Run the members on ``client``; then each one whose workers died too often, alone.
@@ -135,8 +166,6 @@ def _run_distributed(client, terrain, todo, settings, fields, member_function, r
     with it. Those run again one at a time, where a death is their own, up to ``retries``
     + 1 tries.
     """
-    from distributed import as_completed
-
     rows = dict(todo)
     run_id = uuid.uuid4().hex[:8]
     with warnings.catch_warnings():  # one graph holds the terrain, once: that is the point
@@ -164,12 +193,13 @@ def _run_distributed(client, terrain, todo, settings, fields, member_function, r
 
     try:
         futures = {submit(member, 0): member for member in rows}
-        for future in as_completed(futures):
+        for future in _completed(client, futures):
             if settle(futures[future], future, last=False):
                 killed.append(futures[future])
         for member in sorted(killed):
             for attempt in range(1, retries + 2):
-                if not settle(member, submit(member, attempt), last=attempt == retries + 1):
+                future = next(_completed(client, [submit(member, attempt)]))
+                if not settle(member, future, last=attempt == retries + 1):
                     break
     except Exception as error:  # noqa: BLE001 - the cluster failed: keep what finished
         failure = RuntimeError(f"not finished, the cluster failed: {error_text(error)}")
