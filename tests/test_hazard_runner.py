@@ -348,6 +348,7 @@ def test_member_numbers_are_recorded(serial_run):
     assert (serial_run["runout_length"] > 0).all()
 
 
+@pytest.mark.slow  # ~30-40 s: six or so worker restarts
 def test_members_whose_workers_die_on_every_try_fail_alone(tmp_path, cluster_client):
     """(Last in the module: the shared cluster may come out of it a worker short.)
 
