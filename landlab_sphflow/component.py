@@ -1,4 +1,5 @@
 """SPHRunout: the Landlab component (Landlab glue only)."""
+import numbers
 
 import numpy as np
 from landlab import Component, RasterModelGrid
@@ -24,6 +25,7 @@ from .interrupts import deferred_signals
 from .rheology import RHEOLOGIES, Frictional
 from .seeding import lattice_size, seed_lattice
 from .simulation import Simulation
+from .snapshots import SnapshotRecorder
 from .terrain import ACTIVE, WALL, Terrain
 
 _KEYWORDS = (
@@ -36,12 +38,14 @@ _KEYWORDS = (
     "max_duration",
     "depth_threshold",
     "rest_speed",
+    "stop_kinetic_fraction",
     "progress",
     "entrainment_coefficient",
     "erodible_depth",
     "update_topography",
     "saturation",
     "source_in_topography",
+    "output_interval",
 )
 
 
@@ -87,8 +91,17 @@ class SPHRunout(Component):
         then put at rest. Masses below their yield state stop exactly (speed 0) without
         it; it ends the slow creep of deposits near their critical state (a Bingham slump
         approaches eq. 52's profile only asymptotically).
+    stop_kinetic_fraction : float, optional
+        A whole-event run also ends once the kinetic energy of the mass (along the surface)
+        has fallen to this fraction of its peak over the event (AvaFrame's kinetic-energy
+        stopping criterion; 0 turns it off). It ends events whose last stragglers keep
+        sliding on slopes steeper than their friction angle; the mass is then put at rest
+        where it is. It can also freeze a mass that still creeps towards its yield state
+        (a Bingham slump): set 0 where that state matters.
     progress : bool, optional
-        Show a progress bar (simulated time) during whole-event runs.
+        Show a progress bar (simulated time) during whole-event runs, and say so (once
+        per process) where the numba engine is about to compile (about 30 s with an
+        empty numba cache).
     entrainment_coefficient : float, optional
         E_s (1/m) of the erosion law e = E_s h |v| along the path, so a particle's volume
         grows as V_0 exp(E_s s) over a path length s; 0 (default) turns entrainment off.
@@ -121,6 +134,11 @@ class SPHRunout(Component):
         (LandslideProbability's wetness, clipped to [0, 1]), ``"water_table__elevation"``
         (with ``aquifer_base__elevation``: the saturated fraction of the column between
         them and the surface), or any node field name or node array of values in [0, 1].
+    output_interval : float, optional
+        Keep a snapshot of flow depth and speed every this many simulated seconds (and at
+        t = 0), read back as the time series :attr:`snapshots`; None (default) keeps
+        none. Each is taken after the first time step that reaches its time; the steps
+        are those of a run without snapshots.
 
     Examples
     --------
@@ -175,12 +193,14 @@ class SPHRunout(Component):
         max_duration=600.0,
         depth_threshold=0.05,
         rest_speed=1e-3,
+        stop_kinetic_fraction=0.01,
         progress=False,
         entrainment_coefficient=0.0,
         erodible_depth=None,
         update_topography=False,
         saturation=None,
         source_in_topography=False,
+        output_interval=None,
         **kwargs,
     ):
         if kwargs:
@@ -209,6 +229,12 @@ class SPHRunout(Component):
         self._max_duration = positive("max_duration", max_duration)
         depth_threshold = positive("depth_threshold", depth_threshold)
         rest_speed = positive("rest_speed", rest_speed, allow_zero=True)
+        stop_kinetic_fraction = positive("stop_kinetic_fraction", stop_kinetic_fraction,
+                                         allow_zero=True)
+        if stop_kinetic_fraction >= 1.0:
+            raise ValueError(
+                f"stop_kinetic_fraction must be < 1, got {stop_kinetic_fraction!r}"
+            )
         self._progress = bool(progress)
         coefficient = positive("entrainment_coefficient", entrainment_coefficient,
                                 allow_zero=True)
@@ -221,6 +247,12 @@ class SPHRunout(Component):
                 f"source_in_topography must be True or False, got {source_in_topography!r}"
             )
         soil_field = read_soil_field(grid, erodible_depth, coefficient > 0.0)
+        if output_interval is not None:
+            if isinstance(output_interval, bool) or not isinstance(output_interval,
+                                                                   numbers.Real):
+                raise ValueError(f"output_interval must be a number of seconds or None, "
+                                 f"got {output_interval!r}")
+            output_interval = positive("output_interval", output_interval)
 
         kind = node_kinds(grid)
         elevation = np.asarray(grid.at_node["topographic__elevation"], dtype=float)
@@ -257,8 +289,13 @@ class SPHRunout(Component):
                                                grid.dy, shape[0], shape[1], spacing,
                                                return_nodes=True)
         particle_saturation = None if node_saturation is None else node_saturation[seeded_at]
+        if self._progress and nodes.size:
+            from .engine_cache import announce_compilation
+
+            announce_compilation()
         self._sim = Simulation(terrain, x, y, volume, spacing, rheology, density,
                                fluid_density, depth_threshold, rest_speed,
+                               stop_kinetic_fraction=stop_kinetic_fraction,
                                saturation=particle_saturation,
                                entrainment_coefficient=coefficient,
                                erodible_volume=erodible)
@@ -270,6 +307,10 @@ class SPHRunout(Component):
         self._topography_updated = False
         self.initialize_output_fields()
         self._write_fields(whole=True)
+        self._snapshots = None
+        if output_interval is not None:
+            self._snapshots = SnapshotRecorder(output_interval)
+            self._snapshots.start(self._sim)
 
     def run_one_step(self, dt=None):
         """Run the whole event (``dt=None``) or advance by ``dt`` seconds.
@@ -298,7 +339,8 @@ class SPHRunout(Component):
             if dt is None:
                 bar = self._progress_bar(self._max_duration - sim.time)
                 try:
-                    sim.run(self._max_duration, progress=None if bar is None else bar.update)
+                    self._advance(self._max_duration,
+                                  progress=None if bar is None else bar.update)
                     if bar is not None and sim.at_rest:
                         bar.set_postfix_str(f"at rest at {sim.time:.1f} s")
                         bar.update(bar.total - bar.n)
@@ -306,7 +348,7 @@ class SPHRunout(Component):
                     if bar is not None:
                         bar.close()
             else:
-                sim.run(sim.time + dt, stop_at_rest=False)
+                self._advance(sim.time + dt, stop_at_rest=False)
         except KeyboardInterrupt:
             with deferred_signals():  # the grid shows where the run was stopped
                 self._write_fields()
@@ -317,6 +359,12 @@ class SPHRunout(Component):
             ended = self._finished or self.at_rest
             if self._update_topography and ended and not self._topography_updated:
                 self._apply_terrain_update()
+
+    def _advance(self, t_end, progress=None, stop_at_rest=True):
+        if self._snapshots is None:
+            self._sim.run(t_end, progress=progress, stop_at_rest=stop_at_rest)
+        else:
+            self._snapshots.run(self._sim, t_end, progress=progress, stop_at_rest=stop_at_rest)
 
     def _apply_terrain_update(self):
         """dz = deposit - source - erosion into the topography and the soil depth, once."""
@@ -341,6 +389,18 @@ class SPHRunout(Component):
     def particles(self):
         """The particles in the domain as an ``xarray.Dataset`` (one row per particle)."""
         return self._sim.state.to_dataset()
+
+    @property
+    def snapshots(self):
+        """The snapshots of ``output_interval`` as an ``xarray.Dataset`` on ``(time, y, x)``.
+
+        Over the window of nodes the flow has reached (coordinates ``x``, ``y`` of the
+        grid's nodes): ``flow_depth`` (m) and ``flow_speed`` (m/s), and the centre of mass
+        and volume in the domain on ``time`` (see :mod:`landlab_sphflow.snapshots`).
+        """
+        if self._snapshots is None:
+            raise ValueError("no snapshots: give SPHRunout an output_interval (s)")
+        return self._snapshots.to_dataset(self.grid)
 
     @property
     def volume_balance(self):

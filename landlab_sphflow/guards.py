@@ -26,8 +26,8 @@ import numpy as np
 from numba import njit
 
 from .particles import AX, AY, GN, H, HWREL, MUEFF, P1, REMOVED, VX, VY, X, XOLD, Y, YOLD
-from .rheology import FRICTIONAL, basal_resistance
-from .sph.evaluation import G, RHO, RHO_W
+from .rheology import FRICTIONAL, static_resistance
+from .sph.evaluation import RHO, RHO_W
 from .sph.integrator import particle_time_step
 from .sph.rates import pore_pressure_decay
 from .sph.simd import magnitude
@@ -79,9 +79,9 @@ def rest_state(fields, status, n, physics, rheo_kind, rheo):
             continue
         if fields[VX, i] != 0.0 or fields[VY, i] != 0.0:
             return MOVING
-        resistance = basal_resistance(rheo_kind, rheo, fields[H, i], fields[GN, i],
-                                      fields[P1, i], fields[HWREL, i], 0.0, physics[RHO],
-                                      physics[RHO_W], physics[G])
+        resistance = static_resistance(rheo_kind, rheo, fields[H, i], fields[GN, i],
+                                       fields[P1, i], fields[HWREL, i], physics[RHO],
+                                       physics[RHO_W])
         if not magnitude(fields[AX, i], fields[AY, i]) <= (1.0 - HOLD_MARGIN) * resistance:
             return MOVING
         if fields[X, i] != fields[XOLD, i] or fields[Y, i] != fields[YOLD, i]:
@@ -185,7 +185,7 @@ def time_step_message(sim, when):
         f"SPHRunout: the time step fell to {sim._dt:.3g} s {when}, below its floor of "
         f"{sim.time_step_floor:.3g} s = {TIME_STEP_FLOOR:g} ell0 / v_max (ell0 = "
         f"{sim.law[0]:.3g} m, v_max = {sim.speed_limit:.3g} m/s): the run would take over "
-        f"{1.0 / sim._dt:.3g} steps per simulated second. The smallest step is that of the "
+        f"{1.0 / max(sim._dt, 1e-300):.3g} steps per simulated second. The smallest step is that of the "
         f"particle at {_place(sim, i)}: speed {math.hypot(f[VX, i], f[VY, i]):.3g} m/s, "
         f"acceleration {math.hypot(f[AX, i], f[AY, i]):.3g} m/s**2, depth {f[H, i]:.3g} m"
         f"{detail}"
