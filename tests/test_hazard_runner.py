@@ -7,6 +7,7 @@ import threading
 import time
 import uuid
 
+import dask
 import numpy as np
 import pytest
 import xarray as xr
@@ -218,11 +219,17 @@ def test_failing_member_is_retried_then_reported(tmp_path, cluster_client):
 
 
 def test_a_worker_that_dies_loses_no_member(tmp_path, cluster_client, serial_run):
+    """... nor the cluster its worker: a plain LocalCluster closes for good the nanny of a
+    worker not back within ``lost-worker-timeout`` (15 s; 0 here, so at once), which left
+    the cluster without workers, and the suite waiting on it, once members kept dying."""
     grid, scenarios = plane()
-    ens = run_ensemble(grid, scenarios, table(), run_settings=SETTINGS, client=cluster_client,
-                       progress=False,
-                       member_function=functools.partial(dying_simulate, str(tmp_path)))
-    assert (tmp_path / "died").exists()  # a worker did die
+    with dask.config.set({"distributed.deploy.lost-worker-timeout": "0s"}):
+        ens = run_ensemble(grid, scenarios, table(), run_settings=SETTINGS,
+                           client=cluster_client, progress=False,
+                           member_function=functools.partial(dying_simulate, str(tmp_path)))
+        assert (tmp_path / "died").exists()  # a worker did die
+        cluster_client.wait_for_workers(2, timeout=60)  # restarted by its nanny
+    assert len(cluster_client.cluster.workers) == 2  # the nannies
     assert (ens["member_status"] == "ok").all()
     assert_same_results(ens, serial_run)
 
@@ -350,7 +357,7 @@ def test_member_numbers_are_recorded(serial_run):
 
 @pytest.mark.slow  # ~30-40 s: six or so worker restarts
 def test_members_whose_workers_die_on_every_try_fail_alone(tmp_path, cluster_client):
-    """(Last in the module: the shared cluster may come out of it a worker short.)
+    """(Last in the module, the slowest: six or so deaths of the shared cluster's workers.)
 
     One member ends its worker (os._exit), one has its worker killed from outside, on
     every try (a first death of its worker, or of one it was queued on; then two alone,
@@ -390,3 +397,5 @@ def test_members_whose_workers_die_on_every_try_fail_alone(tmp_path, cluster_cli
                              run_settings=SETTINGS, progress=False, reductions=None)
         np.testing.assert_array_equal(ens["runout__deposit_thickness"].values[member],
                                       alone["runout__deposit_thickness"].values[0])
+    cluster_client.wait_for_workers(2, timeout=120)  # the cluster got its workers back
+    assert len(cluster_client.cluster.workers) == 2

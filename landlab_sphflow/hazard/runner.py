@@ -209,18 +209,43 @@ def _run_distributed(client, terrain, todo, settings, fields, member_function, r
         shared.release()
 
 
+def _local_cluster_class():
+    """LocalCluster whose nannies stay, however often their workers die.
+
+    A ``SpecCluster`` closes for good the nanny of a worker that died and has not come back
+    ``distributed.deploy.lost-worker-timeout`` (15 s) later: meant for a batch job that is
+    gone, it also hits a LocalCluster's nanny that is restarting its worker at that moment
+    (a restart takes seconds on a loaded machine). Members that kill their workers again
+    and again then shrink the cluster a nanny at a time, down to no worker at all, and
+    whatever waits on it waits forever. Here a worker's removal is only recorded; its
+    nanny restarts it (or logs why it could not) and is closed with the cluster.
+    """
+    from distributed import LocalCluster
+    from distributed.deploy.cluster import Cluster
+
+    class KeepingNannies(LocalCluster):
+        def _update_worker_status(self, op, msg):
+            if op == "remove":  # skip SpecCluster's delayed close of the lost nanny
+                Cluster._update_worker_status(self, op, msg)
+            else:
+                super()._update_worker_status(op, msg)
+
+    return KeepingNannies
+
+
 def _open_client(client, n_workers, retries):
     """(client, things to close): a given Client, one at an address, or a LocalCluster.
 
-    The LocalCluster listens on this machine only (its dashboard too) and blames a member
-    for at most ``retries`` + 1 deaths of its workers.
+    The LocalCluster listens on this machine only (its dashboard too), blames a member for
+    at most ``retries`` + 1 deaths of its workers and keeps its nannies, which restart the
+    workers that die (:func:`_local_cluster_class`).
     """
     import dask
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if client is None:
         with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
-            cluster = LocalCluster(
+            cluster = _local_cluster_class()(
                 n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
                 processes=True, env={"NUMBA_NUM_THREADS": "1"}, host="127.0.0.1",
                 dashboard_address="127.0.0.1:0",
