@@ -15,8 +15,11 @@ if "GOMP_SPINCOUNT" not in os.environ and "OMP_WAIT_POLICY" not in os.environ:
 
 from .component import SPHRunout  # noqa: E402
 from .coupling import landslide_source  # noqa: E402
+from .guards import SimulationError  # noqa: E402
+from .interrupts import WallClockLimit, wall_clock_limit  # noqa: E402
 from .ledger import VolumeBalance  # noqa: E402
 from .rheology import Bingham, Frictional, Voellmy  # noqa: E402
 
-__all__ = ["Bingham", "Frictional", "SPHRunout", "Voellmy", "VolumeBalance", "landslide_source"]
+__all__ = ["Bingham", "Frictional", "SPHRunout", "SimulationError", "Voellmy", "VolumeBalance",
+           "WallClockLimit", "landslide_source", "wall_clock_limit"]
 __version__ = "0.1.0"

@@ -22,7 +22,11 @@
     commented example file.
 
 Runout length and angle: see :mod:`landlab_sphflow.analysis`. A fault in a config or an
-option ends the command with one line on stderr and exit status 2.
+option, and a run that cannot go on (a :class:`~landlab_sphflow.guards.SimulationError`:
+a runaway speed, a time step below its floor, a stalled clock) or that passed its
+wall-clock limit (``sphflow run --timeout``: a
+:class:`~landlab_sphflow.interrupts.WallClockLimit`), end the command with one line on
+stderr and exit status 2.
 """
 import argparse
 import json
@@ -36,6 +40,8 @@ import numpy as np
 from .analysis import DEPOSIT_THRESHOLD, run_summary, runout_metrics
 from .component import SPHRunout
 from .config_inputs import ConfigError
+from .guards import SimulationError
+from .interrupts import WallClockLimit, wall_clock_limit
 from .rheology import Frictional
 
 CASES = {
@@ -270,6 +276,9 @@ def run(args, out=None):
     if args.example:
         print(EXAMPLE_RUN_CONFIG, end="", file=out)
         return 0
+    timeout = getattr(args, "timeout", None)
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0.0):
+        raise ConfigError(f"--timeout must be a number of seconds > 0, got {timeout!r}")
     overrides = _run_overrides(args)
     if args.config is None and "terrain" not in overrides:
         raise ConfigError("give a CONFIG file, or --dem and a source (sphflow run --example "
@@ -280,8 +289,13 @@ def run(args, out=None):
     config = load_run_config(args.config, overrides)
     report = Report(out)
     try:
-        summary = run_event(config, report, progress=not args.no_progress,
-                            command=" ".join(["sphflow", "run"] + (args.argv or [])))
+        with wall_clock_limit(timeout):
+            summary = run_event(config, report, progress=not args.no_progress,
+                                command=" ".join(["sphflow", "run"] + (args.argv or [])))
+    except (SimulationError, WallClockLimit) as error:  # main prints it; the log keeps it
+        if report.stream is not None:
+            report.stream.write(f"error: {_one_line(error)}\n")
+        raise
     finally:
         report.close()
     return 0 if math.isfinite(summary["volume_relative_error"]) else 1
@@ -396,6 +410,9 @@ def build_parser():
                    help="print a commented example config and exit")
     for option, (_, _, keywords) in RUN_OPTIONS.items():
         p.add_argument(option, default=None, **keywords)
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="stop the run once it has taken S seconds of wall-clock time "
+                        "(between two chunks of steps; exit status 2)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -411,19 +428,26 @@ def build_parser():
     return parser
 
 
+def _one_line(error):
+    return " ".join(str(error).splitlines())
+
+
 def main(argv=None):
     """Entry point of the ``sphflow`` console script; returns the exit status.
 
-    A fault in the inputs (a missing file, an unknown key, a bad value) ends it with one
-    line on stderr and status 2, as argparse does for a bad option.
+    A fault in the inputs (a missing file, an unknown key, a bad value), a run that cannot
+    go on (:class:`~landlab_sphflow.guards.SimulationError`) and one past its wall-clock
+    limit (:class:`~landlab_sphflow.interrupts.WallClockLimit`) end it with one line on
+    stderr and status 2, as argparse does for a bad option. (A member of ``sphflow hazard``
+    that stops so is recorded as failed instead, and the command ends with status 1.)
     """
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
     args.argv = argv[1:]
     try:
         return args.func(args)
-    except (ConfigError, FileNotFoundError) as error:
-        print(f"sphflow {args.command}: error: {error}", file=sys.stderr)
+    except (ConfigError, FileNotFoundError, SimulationError, WallClockLimit) as error:
+        print(f"sphflow {args.command}: error: {_one_line(error)}", file=sys.stderr)
         return 2
 
 

@@ -254,6 +254,41 @@ def test_bad_config_is_one_line_and_exit_2(files, edit, message):
     assert not (tmp / "out").exists()  # nothing written
 
 
+def test_a_run_that_cannot_go_on_is_one_line_and_exit_2(files):
+    """A SimulationError (here a viscosity whose time step is below its floor at the
+    release) is a fault of the inputs for the command: one line, status 2, nothing written."""
+    tmp, dem, release = files
+    text = config_text(dem, release, tmp / "out").replace(
+        'law = "Frictional"\ntan_phi = 0.3', 'law = "Bingham"\nyield_stress = 100.0\n'
+                                               "viscosity = 1e9")
+    assert "Bingham" in text
+    (tmp / "viscous.toml").write_text(text)
+    status, out, err = sphflow("run", tmp / "viscous.toml", "--no-progress")
+    assert status == 2, err
+    assert err.count("\n") == 1 and err.startswith("sphflow run: error: SPHRunout: the time "
+                                                    "step fell to"), err
+    assert "below its floor" in err and "at node" in err
+    assert not (tmp / "out").exists()
+
+
+def test_a_run_past_its_timeout_is_one_line_and_exit_2(files):
+    tmp, dem, release = files
+    (tmp / "run.toml").write_text(config_text(dem, release, tmp / "out"))
+    status, out, err = sphflow("run", tmp / "run.toml", "--no-progress", "--timeout", 1e-9)
+    assert status == 2, err
+    assert err == ("sphflow run: error: SPHRunout: wall-clock limit of 1e-09 s reached at "
+                   "t = 0 s (step 0)\n")
+    log = (tmp / "out" / "plane.log").read_text().splitlines()
+    assert log[-1] == err.strip().replace("sphflow run: ", "")  # the log says why it ended
+    for bad in (0, -1, "nan"):
+        status, _, err = sphflow("run", tmp / "run.toml", "--timeout", bad)
+        assert status == 2 and err.count("\n") == 1 and "--timeout must be" in err, err
+    import landlab_sphflow
+
+    assert landlab_sphflow.SimulationError is cli.SimulationError
+    assert landlab_sphflow.WallClockLimit is cli.WallClockLimit
+
+
 def test_missing_files_and_no_inputs(tmp_path):
     for argv in (("run", tmp_path / "none.toml"), ("run", "--dem", tmp_path / "none.asc",
                                                    "--source", tmp_path / "src.asc"),
