@@ -177,6 +177,8 @@ def sphflow_err(*argv):
     ("hw_rel = 0.25", 'hw_rel = "0.25"', "hw_rel must be a number"),
     ("depth_thresholds = [0.1, 0.5, 1.0]", "depth_thresholds = 0.1", "must be a list"),
     ("high_depth = 1.0", "high_depth = true", "high_depth must be a number"),
+    ("# timeout = 600.0 ", 'timeout = "600" ', r"\[execution\] timeout must be a number"),
+    ("# timeout = 600.0 ", "timeout = 0.0 ", r"\[execution\] timeout must be > 0"),
 ])
 def test_typed_values_are_checked(tmp_path, old, new, message):
     path = coarse_config(tmp_path, **{old: new})
@@ -192,3 +194,38 @@ def test_float32_nodata_dem_closes_its_nodes(tmp_path):
     closed = config.grid.status_at_node == config.grid.BC_NODE_IS_CLOSED
     np.testing.assert_array_equal(closed.reshape(corner.shape), corner)
     assert config.grid.grid_mapping["crs_wkt"]
+
+
+def test_member_timeout_from_the_config(tmp_path):
+    """[execution] timeout is run_ensemble's timeout=: a member past it is recorded as failed
+    (not retried), the command ends with status 1."""
+    path = coarse_config(tmp_path, **{"# timeout = 600.0 ": "timeout = 1e-9 ",
+                                      'store = "hazard_store"': "# no store",
+                                      "maps = true": "maps = false",
+                                      "rasters = true": "rasters = false"})
+    assert load_config(path).timeout == 1e-9
+    assert load_config(EXAMPLE_CONFIG).timeout is None
+    status, text = sphflow("hazard", str(path), "--serial", "--no-progress")
+    assert status == 1, text
+    assert "members: 3 (0 finished, 3 failed" in text
+    failed = [line for line in text.splitlines() if line.startswith("FAILED member")]
+    assert len(failed) == 3, text
+    for line in failed:
+        assert line.endswith("WallClockLimit: SPHRunout: wall-clock limit of 1e-09 s reached "
+                             "at t = 0 s (step 0) (timeout of the member)"), line
+
+
+@pytest.mark.parametrize("error", ["SimulationError", "WallClockLimit"])
+def test_a_run_that_cannot_go_on_outside_the_members_is_one_line_and_exit_2(
+        tmp_path, monkeypatch, error):
+    """(A member's own error makes it fail instead; this is what escapes the members.)"""
+    import landlab_sphflow
+    import landlab_sphflow.hazard.config as config_module
+
+    def stop(config, progress=True):
+        raise getattr(landlab_sphflow, error)("SPHRunout: stopped\nwith a second line")
+
+    monkeypatch.setattr(config_module, "run_config", stop)
+    status, err = sphflow_err("hazard", str(coarse_config(tmp_path)), "--serial")
+    assert status == 2
+    assert err == "sphflow hazard: error: SPHRunout: stopped with a second line\n"

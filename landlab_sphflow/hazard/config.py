@@ -85,6 +85,8 @@ low_depth = 0.05
 scheduler = "local"          # "local" (a LocalCluster), "serial", or an address tcp://...
 # workers = 2                # LocalCluster processes (default: one per CPU)
 retries = 2                  # further tries of a failing member
+# timeout = 600.0            # wall-clock seconds a try of a member may take; past it the
+                             # member is recorded as failed (not retried). Default: none
 store = "hazard_store"       # one file per finished member; run again to resume
 output = "hazard_output"     # ensemble.nc, the maps, summary.json and a log go here
 maps = true                  # PNG maps
@@ -99,8 +101,8 @@ _SECTIONS = {
     "hazard": {"depth_thresholds", "velocity_thresholds", "flux_thresholds",
                "deposit_thresholds", "quantiles", "arrival_quantiles", "intensity",
                "intensity_quantile"},
-    "execution": {"scheduler", "workers", "retries", "store", "output", "maps", "rasters",
-                  "ascii"},
+    "execution": {"scheduler", "workers", "retries", "timeout", "store", "output", "maps",
+                  "rasters", "ascii"},
 }
 _SOURCE_KEYS = {"name", "example", "thickness"}
 _DISTRIBUTIONS = {"uniform": Uniform, "loguniform": LogUniform, "normal": Normal,
@@ -124,6 +126,7 @@ class HazardConfig:
     maps: bool
     rasters: bool = True
     ascii: bool = False
+    timeout: float | None = None
 
 
 _unknown = check_keys
@@ -261,7 +264,7 @@ def load_config(path_or_text):
     >>> load_config(EXAMPLE_CONFIG.replace("retries = 2", "retry = 2"))
     Traceback (most recent call last):
     ...
-    landlab_sphflow.config_inputs.ConfigError: config [execution]: unknown key(s) retry; valid keys: ascii, maps, output, rasters, retries, scheduler, store, workers
+    landlab_sphflow.config_inputs.ConfigError: config [execution]: unknown key(s) retry; valid keys: ascii, maps, output, rasters, retries, scheduler, store, timeout, workers
     """
     data, base = read_toml(path_or_text)
     _unknown("top level", data, set(_SECTIONS) | {"sources"})
@@ -280,13 +283,16 @@ def load_config(path_or_text):
     if workers is not None:
         workers = number("execution", "workers", workers, low=1, integer=True)
     retries = number("execution", "retries", execution.get("retries", 2), low=0, integer=True)
+    timeout = execution.get("timeout")
+    if timeout is not None:
+        timeout = number("execution", "timeout", timeout, low=0.0, low_open=True)
     flags = {key: boolean("execution", key, execution.get(key, default))
              for key, default in (("maps", True), ("rasters", True), ("ascii", False))}
     store = execution.get("store")
     return HazardConfig(
         grid=grid, scenarios=scenarios, parameters=_parameters(data["parameters"]),
         run_settings=run, reductions=_reductions(data.get("hazard", {})),
-        scheduler=scheduler, workers=workers, retries=retries,
+        scheduler=scheduler, workers=workers, retries=retries, timeout=timeout,
         store=None if store is None else _path(base, store, "[execution] store"),
         output=_path(base, execution.get("output", "hazard_output"), "[execution] output"),
         **flags,
@@ -303,7 +309,7 @@ def run_config(config, progress=True):
                         run_settings=config.run_settings, client=client, serial=serial,
                         store=config.store, retries=config.retries,
                         reductions=config.reductions, progress=progress,
-                        n_workers=config.workers)
+                        n_workers=config.workers, timeout=config.timeout)
 
 
 def summary_lines(ensemble):
