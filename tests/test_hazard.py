@@ -233,3 +233,75 @@ def test_rank_members_orders_by_score():
         {0: 0.5, 1: 0.0, 2: 16 / 12 - 1.0})
     with pytest.raises(ValueError, match="needs a path"):
         rank_members(ens, observed_deposit=observed, by="abs_runout_length_error")
+
+
+def _identity_a(grid, source_mask, source_thickness, keywords):
+    return grid
+
+
+def _identity_b(grid, source_mask, source_thickness, keywords):
+    return source_mask
+
+
+def test_the_store_key_changes_with_everything_that_shapes_a_member(monkeypatch):
+    """Issue 18 item 5: the parameters, the settings, the fields kept, the terrain and the
+    sources (via the fingerprint), the member function (its code, a partial's arguments, a
+    closure's values) and the version each change the key; an equal member has an equal one."""
+    import functools
+
+    from landlab import RasterModelGrid
+
+    from landlab_sphflow.hazard import SourceScenario
+    from landlab_sphflow.hazard.members import EnsembleTerrain
+    import landlab_sphflow.hazard.store as store
+    from landlab_sphflow.hazard.store import member_key
+
+    grid = RasterModelGrid((4, 5), xy_spacing=2.0)
+    grid.add_field("topographic__elevation", np.arange(20.0), at="node")
+    mask = np.zeros(20, dtype=bool)
+    mask[6:8] = True
+    scenario = SourceScenario("a", mask, np.where(mask, 1.0, 0.0))
+    fingerprint = EnsembleTerrain.from_grid(grid, [scenario]).fingerprint()
+
+    def key(row=None, settings=None, fields=("runout__peak_flow_depth",), terrain=fingerprint,
+            function=_identity_a):
+        row = {"tan_phi": 0.3, "scenario": "a", "volume_factor": 1.0} if row is None else row
+        settings = {"particle_spacing": 2.0} if settings is None else settings
+        return member_key(row, settings, fields, terrain, function)
+
+    def closure(value):
+        def function(grid, source_mask, source_thickness, keywords):
+            return value
+        return function
+
+    other_grid = RasterModelGrid((4, 5), xy_spacing=2.0)
+    other_grid.add_field("topographic__elevation", np.arange(20.0), at="node")
+    other_grid.at_node["topographic__elevation"][3] += 1e-9
+    closed = RasterModelGrid((4, 5), xy_spacing=2.0)
+    closed.add_field("topographic__elevation", np.arange(20.0), at="node")
+    closed.status_at_node[0] = closed.BC_NODE_IS_CLOSED
+    thicker = SourceScenario("a", mask, np.where(mask, 1.1, 0.0))
+    base = key()
+    changed = {
+        "parameter": key(row={"tan_phi": 0.31, "scenario": "a", "volume_factor": 1.0}),
+        "scenario": key(row={"tan_phi": 0.3, "scenario": "b", "volume_factor": 1.0}),
+        "volume": key(row={"tan_phi": 0.3, "scenario": "a", "volume_factor": 1.2}),
+        "setting": key(settings={"particle_spacing": 2.0, "max_duration": 59.0}),
+        "fields": key(fields=("runout__peak_flow_depth", "runout__deposit_thickness")),
+        "elevation": key(terrain=EnsembleTerrain.from_grid(other_grid, [scenario])
+                         .fingerprint()),
+        "node status": key(terrain=EnsembleTerrain.from_grid(closed, [scenario]).fingerprint()),
+        "source": key(terrain=EnsembleTerrain.from_grid(grid, [thicker]).fingerprint()),
+        "function": key(function=_identity_b),
+        "partial": key(function=functools.partial(_identity_a)),
+        "partial args": key(function=functools.partial(closure(1), grid=None)),
+        "closure": key(function=closure(2)),
+    }
+    assert key(function=functools.partial(closure(1), grid=None)) == changed["partial args"]
+    assert key(function=closure(1)) != changed["closure"]
+    for name, value in changed.items():
+        assert value != base, name
+    assert len(set(changed.values())) == len(changed)
+    assert key(row={"volume_factor": 1.0, "scenario": "a", "tan_phi": 0.3}) == base
+    monkeypatch.setattr(store, "__version__", "0.0.0+other")
+    assert key() != base  # another version of the package

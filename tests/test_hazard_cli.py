@@ -229,3 +229,26 @@ def test_a_run_that_cannot_go_on_outside_the_members_is_one_line_and_exit_2(
     status, err = sphflow_err("hazard", str(coarse_config(tmp_path)), "--serial")
     assert status == 2
     assert err == "sphflow hazard: error: SPHRunout: stopped with a second line\n"
+
+
+@pytest.mark.parametrize("nodata", [float(np.float32(-3.4028235e38)), 9999.0])
+def test_a_source_raster_honours_its_nodata(tmp_path, nodata):
+    """A [[sources]] thickness cell holding its file's NODATA is off the source (a positive
+    NODATA read as a value would be a 9999 m source)."""
+    rasterio = pytest.importorskip("rasterio")
+    from landlab_sphflow.examples import tuostolo_basin
+    from landlab_sphflow.io import write_esri_ascii
+
+    path, _ = _dem_config(tmp_path)
+    grid, mask, thickness = tuostolo_basin(spacing=40.0)
+    grid.grid_mapping = {"name": "spatial_ref",
+                         "crs_wkt": rasterio.crs.CRS.from_epsg(32610).to_wkt()}
+    hole = int(np.flatnonzero(mask)[0])
+    grid.add_field("h", np.where(mask, thickness, 0.0), at="node")
+    grid.at_node["h"][hole] = np.nan
+    write_esri_ascii(grid, tmp_path / "source.asc", "h", nodata=nodata)  # over _dem_config's
+    scenario = load_config(path).scenarios[0]
+    assert not scenario.mask[hole] and scenario.thickness[hole] == 0.0
+    assert scenario.mask.sum() == mask.sum() - 1
+    np.testing.assert_allclose(scenario.thickness[scenario.mask], thickness[scenario.mask],
+                               rtol=1e-9)  # the ASCII file's 10 digits

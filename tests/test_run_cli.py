@@ -399,6 +399,48 @@ def test_rasters_in_another_crs_are_rejected(tmp_path):
                                "source": {"polygons": str(release), "thickness": 1.0}})
 
 
+@pytest.mark.parametrize("nodata", [float(np.float32(-3.4028235e38)), 9999.0],
+                         ids=["float32-lowest", "positive"])
+@pytest.mark.parametrize("suffix", [".asc", ".tif"])
+def test_every_layer_reader_honours_the_files_nodata(tmp_path, suffix, nodata):
+    """Issue 18 item 1: each raster a run config reads besides the DEM (source mask and
+    thickness, soil depth, wetness) takes a cell holding its file's NODATA (GDAL's float32
+    one; a positive one, which would be a source if read as a value) as no data: off the
+    source, no soil, no wetness; never the sentinel's value."""
+    dem, _ = write_dem(tmp_path / "dem.tif")
+    grid = plane_grid()
+    n = grid.number_of_nodes
+    x, y = grid.x_of_node - X0, grid.y_of_node - Y0
+    box = (x > 5) & (x < 15) & (y > 5) & (y < 15)
+    hole = int(np.flatnonzero(box)[0])
+
+    def layer(name, values):
+        grid.add_field(name, np.where(np.arange(n) == hole, np.nan, values), at="node",
+                       clobber=True)
+        path = tmp_path / f"{name}{suffix}"
+        if suffix == ".asc":
+            write_esri_ascii(grid, path, name, nodata=nodata)
+            assert f"NODATA_value {nodata:.5g}"[:18] in path.read_text()
+        else:
+            write_geotiff(grid, path, names=[name], nodata=nodata)
+            with rasterio.open(path) as src:
+                assert src.nodata == pytest.approx(nodata, rel=1e-7)
+        return str(path)
+
+    soil = {"depth": layer("soil", np.full(n, 3.0)), "wetness": layer("wet", np.full(n, 0.5))}
+    for source in ({"thickness": layer("thickness", np.where(box, 1.5, 0.0))},
+                   {"mask": layer("mask", np.where(box, 1.0, 0.0)), "thickness": 1.5}):
+        config = load_run_config(None, {"terrain": {"dem": str(dem)}, "source": source,
+                                        "soil": soil})
+        assert not config.source_mask[hole] and config.source_thickness[hole] == 0.0
+        assert config.source_mask.sum() == box.sum() - 1, source
+        assert (config.source_thickness[config.source_mask] == 1.5).all()
+        depth = config.grid.at_node[config.keywords["erodible_depth"]]
+        assert depth[hole] == 0.0 and (np.delete(depth, hole) == 3.0).all()
+        wetness = config.grid.at_node[config.keywords["saturation"]]
+        assert np.isnan(wetness[hole]) and (np.delete(wetness, hole) == 0.5).all()
+
+
 def test_worked_example_config_of_the_readme_loads():
     """tutorials/mt_st_helens_run.toml: the mapped source, 22 480 m3 (the README's)."""
     from pathlib import Path
