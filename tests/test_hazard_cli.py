@@ -40,6 +40,7 @@ def test_example_config_is_printed_and_valid():
     assert len(config.parameters) == 16 and config.scheduler == "local"
     assert config.reductions.depth_thresholds == (0.1, 0.5, 1.0)
     assert config.scenarios[0].name == "both gullies"
+    assert "an address is trusted like code" in text  # issue 18 item 6, where it is set
 
 
 def test_hazard_command_writes_the_ensemble_and_maps(tmp_path):

@@ -4,6 +4,11 @@
 it). Paths in a file are relative to the file's own directory. Every key is checked before
 anything runs: an unknown key, a missing one or a value of the wrong type raises a
 :class:`~landlab_sphflow.config_inputs.ConfigError` (a ValueError) naming it.
+
+A config is trusted like code: its ``[execution] scheduler`` address gets the terrain and
+the member function and sends back what the client unpickles, so whoever runs that
+scheduler can run anything in this process (dask's security model; see
+:func:`~.runner.run_ensemble`). Run configs you trust, with schedulers you control.
 """
 import math
 import os
@@ -83,6 +88,8 @@ low_depth = 0.05
 
 [execution]
 scheduler = "local"          # "local" (a LocalCluster), "serial", or an address tcp://...
+                             # (an address is trusted like code: that scheduler can run
+                             # anything in this process; use only schedulers you control)
 # workers = 2                # LocalCluster processes (default: one per CPU)
 retries = 2                  # further tries of a failing member
 # timeout = 600.0            # wall-clock seconds a try of a member may take; past it the
