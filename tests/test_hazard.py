@@ -251,9 +251,8 @@ def test_the_store_key_changes_with_everything_that_shapes_a_member(monkeypatch)
 
     from landlab import RasterModelGrid
 
-    from landlab_sphflow.hazard import SourceScenario
+    from landlab_sphflow.hazard import SourceScenario, store
     from landlab_sphflow.hazard.members import EnsembleTerrain
-    import landlab_sphflow.hazard.store as store
     from landlab_sphflow.hazard.store import member_key
 
     grid = RasterModelGrid((4, 5), xy_spacing=2.0)

@@ -292,7 +292,7 @@ def test_a_cancelled_member_is_a_failure_not_a_type_error(cluster_client):
 def test_a_cluster_without_workers_fails_the_members_instead_of_waiting(monkeypatch):
     from distributed import Client, LocalCluster
 
-    import landlab_sphflow.hazard.runner as runner
+    from landlab_sphflow.hazard import runner
 
     monkeypatch.setattr(runner, "NO_WORKERS_PATIENCE", 1.0)
     grid, scenarios = plane()

@@ -263,7 +263,7 @@ def test_a_run_that_cannot_go_on_is_one_line_and_exit_2(files):
                                                "viscosity = 1e9")
     assert "Bingham" in text
     (tmp / "viscous.toml").write_text(text)
-    status, out, err = sphflow("run", tmp / "viscous.toml", "--no-progress")
+    status, _, err = sphflow("run", tmp / "viscous.toml", "--no-progress")
     assert status == 2, err
     assert err.count("\n") == 1 and err.startswith("sphflow run: error: SPHRunout: the time "
                                                     "step fell to"), err
@@ -274,7 +274,7 @@ def test_a_run_that_cannot_go_on_is_one_line_and_exit_2(files):
 def test_a_run_past_its_timeout_is_one_line_and_exit_2(files):
     tmp, dem, release = files
     (tmp / "run.toml").write_text(config_text(dem, release, tmp / "out"))
-    status, out, err = sphflow("run", tmp / "run.toml", "--no-progress", "--timeout", 1e-9)
+    status, _, err = sphflow("run", tmp / "run.toml", "--no-progress", "--timeout", 1e-9)
     assert status == 2, err
     assert err == ("sphflow run: error: SPHRunout: wall-clock limit of 1e-09 s reached at "
                    "t = 0 s (step 0)\n")
