@@ -40,6 +40,7 @@ def test_example_config_is_printed_and_valid():
     assert len(config.parameters) == 16 and config.scheduler == "local"
     assert config.reductions.depth_thresholds == (0.1, 0.5, 1.0)
     assert config.scenarios[0].name == "both gullies"
+    assert "an address is trusted like code" in text  # issue 18 item 6, where it is set
 
 
 def test_hazard_command_writes_the_ensemble_and_maps(tmp_path):
@@ -177,6 +178,8 @@ def sphflow_err(*argv):
     ("hw_rel = 0.25", 'hw_rel = "0.25"', "hw_rel must be a number"),
     ("depth_thresholds = [0.1, 0.5, 1.0]", "depth_thresholds = 0.1", "must be a list"),
     ("high_depth = 1.0", "high_depth = true", "high_depth must be a number"),
+    ("# timeout = 600.0 ", 'timeout = "600" ', r"\[execution\] timeout must be a number"),
+    ("# timeout = 600.0 ", "timeout = 0.0 ", r"\[execution\] timeout must be > 0"),
 ])
 def test_typed_values_are_checked(tmp_path, old, new, message):
     path = coarse_config(tmp_path, **{old: new})
@@ -192,3 +195,61 @@ def test_float32_nodata_dem_closes_its_nodes(tmp_path):
     closed = config.grid.status_at_node == config.grid.BC_NODE_IS_CLOSED
     np.testing.assert_array_equal(closed.reshape(corner.shape), corner)
     assert config.grid.grid_mapping["crs_wkt"]
+
+
+def test_member_timeout_from_the_config(tmp_path):
+    """[execution] timeout is run_ensemble's timeout=: a member past it is recorded as failed
+    (not retried), the command ends with status 1."""
+    path = coarse_config(tmp_path, **{"# timeout = 600.0 ": "timeout = 1e-9 ",
+                                      'store = "hazard_store"': "# no store",
+                                      "maps = true": "maps = false",
+                                      "rasters = true": "rasters = false"})
+    assert load_config(path).timeout == 1e-9
+    assert load_config(EXAMPLE_CONFIG).timeout is None
+    status, text = sphflow("hazard", str(path), "--serial", "--no-progress")
+    assert status == 1, text
+    assert "members: 3 (0 finished, 3 failed" in text
+    failed = [line for line in text.splitlines() if line.startswith("FAILED member")]
+    assert len(failed) == 3, text
+    for line in failed:
+        assert line.endswith("WallClockLimit: SPHRunout: wall-clock limit of 1e-09 s reached "
+                             "at t = 0 s (step 0) (timeout of the member)"), line
+
+
+@pytest.mark.parametrize("error", ["SimulationError", "WallClockLimit"])
+def test_a_run_that_cannot_go_on_outside_the_members_is_one_line_and_exit_2(
+        tmp_path, monkeypatch, error):
+    """(A member's own error makes it fail instead; this is what escapes the members.)"""
+    import landlab_sphflow
+    import landlab_sphflow.hazard.config as config_module
+
+    def stop(config, progress=True):
+        raise getattr(landlab_sphflow, error)("SPHRunout: stopped\nwith a second line")
+
+    monkeypatch.setattr(config_module, "run_config", stop)
+    status, err = sphflow_err("hazard", str(coarse_config(tmp_path)), "--serial")
+    assert status == 2
+    assert err == "sphflow hazard: error: SPHRunout: stopped with a second line\n"
+
+
+@pytest.mark.parametrize("nodata", [float(np.float32(-3.4028235e38)), 9999.0])
+def test_a_source_raster_honours_its_nodata(tmp_path, nodata):
+    """A [[sources]] thickness cell holding its file's NODATA is off the source (a positive
+    NODATA read as a value would be a 9999 m source)."""
+    rasterio = pytest.importorskip("rasterio")
+    from landlab_sphflow.examples import tuostolo_basin
+    from landlab_sphflow.io import write_esri_ascii
+
+    path, _ = _dem_config(tmp_path)
+    grid, mask, thickness = tuostolo_basin(spacing=40.0)
+    grid.grid_mapping = {"name": "spatial_ref",
+                         "crs_wkt": rasterio.crs.CRS.from_epsg(32610).to_wkt()}
+    hole = int(np.flatnonzero(mask)[0])
+    grid.add_field("h", np.where(mask, thickness, 0.0), at="node")
+    grid.at_node["h"][hole] = np.nan
+    write_esri_ascii(grid, tmp_path / "source.asc", "h", nodata=nodata)  # over _dem_config's
+    scenario = load_config(path).scenarios[0]
+    assert not scenario.mask[hole] and scenario.thickness[hole] == 0.0
+    assert scenario.mask.sum() == mask.sum() - 1
+    np.testing.assert_allclose(scenario.thickness[scenario.mask], thickness[scenario.mask],
+                               rtol=1e-9)  # the ASCII file's 10 digits

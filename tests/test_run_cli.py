@@ -254,6 +254,41 @@ def test_bad_config_is_one_line_and_exit_2(files, edit, message):
     assert not (tmp / "out").exists()  # nothing written
 
 
+def test_a_run_that_cannot_go_on_is_one_line_and_exit_2(files):
+    """A SimulationError (here a viscosity whose time step is below its floor at the
+    release) is a fault of the inputs for the command: one line, status 2, nothing written."""
+    tmp, dem, release = files
+    text = config_text(dem, release, tmp / "out").replace(
+        'law = "Frictional"\ntan_phi = 0.3', 'law = "Bingham"\nyield_stress = 100.0\n'
+                                               "viscosity = 1e9")
+    assert "Bingham" in text
+    (tmp / "viscous.toml").write_text(text)
+    status, _, err = sphflow("run", tmp / "viscous.toml", "--no-progress")
+    assert status == 2, err
+    assert err.count("\n") == 1 and err.startswith("sphflow run: error: SPHRunout: the time "
+                                                    "step fell to"), err
+    assert "below its floor" in err and "at node" in err
+    assert not (tmp / "out").exists()
+
+
+def test_a_run_past_its_timeout_is_one_line_and_exit_2(files):
+    tmp, dem, release = files
+    (tmp / "run.toml").write_text(config_text(dem, release, tmp / "out"))
+    status, _, err = sphflow("run", tmp / "run.toml", "--no-progress", "--timeout", 1e-9)
+    assert status == 2, err
+    assert err == ("sphflow run: error: SPHRunout: wall-clock limit of 1e-09 s reached at "
+                   "t = 0 s (step 0)\n")
+    log = (tmp / "out" / "plane.log").read_text().splitlines()
+    assert log[-1] == err.strip().replace("sphflow run: ", "")  # the log says why it ended
+    for bad in (0, -1, "nan"):
+        status, _, err = sphflow("run", tmp / "run.toml", "--timeout", bad)
+        assert status == 2 and err.count("\n") == 1 and "--timeout must be" in err, err
+    import landlab_sphflow
+
+    assert landlab_sphflow.SimulationError is cli.SimulationError
+    assert landlab_sphflow.WallClockLimit is cli.WallClockLimit
+
+
 def test_missing_files_and_no_inputs(tmp_path):
     for argv in (("run", tmp_path / "none.toml"), ("run", "--dem", tmp_path / "none.asc",
                                                    "--source", tmp_path / "src.asc"),
@@ -362,6 +397,48 @@ def test_rasters_in_another_crs_are_rejected(tmp_path):
     with pytest.raises(ConfigError, match="another CRS"):
         load_run_config(None, {"terrain": {"dem": str(dem)},
                                "source": {"polygons": str(release), "thickness": 1.0}})
+
+
+@pytest.mark.parametrize("nodata", [float(np.float32(-3.4028235e38)), 9999.0],
+                         ids=["float32-lowest", "positive"])
+@pytest.mark.parametrize("suffix", [".asc", ".tif"])
+def test_every_layer_reader_honours_the_files_nodata(tmp_path, suffix, nodata):
+    """Issue 18 item 1: each raster a run config reads besides the DEM (source mask and
+    thickness, soil depth, wetness) takes a cell holding its file's NODATA (GDAL's float32
+    one; a positive one, which would be a source if read as a value) as no data: off the
+    source, no soil, no wetness; never the sentinel's value."""
+    dem, _ = write_dem(tmp_path / "dem.tif")
+    grid = plane_grid()
+    n = grid.number_of_nodes
+    x, y = grid.x_of_node - X0, grid.y_of_node - Y0
+    box = (x > 5) & (x < 15) & (y > 5) & (y < 15)
+    hole = int(np.flatnonzero(box)[0])
+
+    def layer(name, values):
+        grid.add_field(name, np.where(np.arange(n) == hole, np.nan, values), at="node",
+                       clobber=True)
+        path = tmp_path / f"{name}{suffix}"
+        if suffix == ".asc":
+            write_esri_ascii(grid, path, name, nodata=nodata)
+            assert f"NODATA_value {nodata:.5g}"[:18] in path.read_text()
+        else:
+            write_geotiff(grid, path, names=[name], nodata=nodata)
+            with rasterio.open(path) as src:
+                assert src.nodata == pytest.approx(nodata, rel=1e-7)
+        return str(path)
+
+    soil = {"depth": layer("soil", np.full(n, 3.0)), "wetness": layer("wet", np.full(n, 0.5))}
+    for source in ({"thickness": layer("thickness", np.where(box, 1.5, 0.0))},
+                   {"mask": layer("mask", np.where(box, 1.0, 0.0)), "thickness": 1.5}):
+        config = load_run_config(None, {"terrain": {"dem": str(dem)}, "source": source,
+                                        "soil": soil})
+        assert not config.source_mask[hole] and config.source_thickness[hole] == 0.0
+        assert config.source_mask.sum() == box.sum() - 1, source
+        assert (config.source_thickness[config.source_mask] == 1.5).all()
+        depth = config.grid.at_node[config.keywords["erodible_depth"]]
+        assert depth[hole] == 0.0 and (np.delete(depth, hole) == 3.0).all()
+        wetness = config.grid.at_node[config.keywords["saturation"]]
+        assert np.isnan(wetness[hole]) and (np.delete(wetness, hole) == 0.5).all()
 
 
 def test_worked_example_config_of_the_readme_loads():
