@@ -180,7 +180,8 @@ def time_step_message(sim, when):
         detail = (f", effective viscosity {f[MUEFF, i]:.3g} Pa s; a viscosity this high "
                   "needs a coarser particle_spacing")
     else:
-        detail = "; look at topographic__elevation near that node"
+        detail = (f"; look at topographic__elevation near that node ({_relief(t)}: an "
+                  "unclosed NODATA value?)")
     return (
         f"SPHRunout: the time step fell to {sim._dt:.3g} s {when}, below its floor of "
         f"{sim.time_step_floor:.3g} s = {TIME_STEP_FLOOR:g} ell0 / v_max (ell0 = "

@@ -41,11 +41,12 @@ def test_unclosed_float32_nodata_on_the_path_raises():
     sph = SPHRunout(grid, source_mask=source, source_thickness=2.0,
                     rheology=Frictional(tan_phi=0.2), particle_spacing=1.0)
     start = time.perf_counter()
-    with pytest.raises(SimulationError, match=r"m/s at t = [0-9.]+ s \(step \d+\) at node \d+")\
-            as info:
+    # the speed bound or the time-step floor, whichever the blow-up meets first
+    with pytest.raises(SimulationError, match=r"at t = [0-9.]+ s \(step \d+\)") as info:
         sph.run_one_step()
     assert time.perf_counter() - start < 30.0
     message = str(info.value)
+    assert re.search(r"(particle at|at) node \d+", message)
     assert f"lowest node {pit} at -3.40282e+38 m" in message
     assert "NODATA" in message
     assert 0.0 < sph.elapsed_time < 60.0
@@ -77,9 +78,11 @@ def test_a_clock_that_cannot_advance_stops_the_run():
 
 
 def test_a_mass_held_at_rest_skips_its_steps():
+    """The mass comes to rest by its friction (the kinetic-energy criterion off: it may
+    freeze a mass that would creep on for a while once stepped again)."""
     grid, source = plane()
     sph = SPHRunout(grid, source_mask=source, source_thickness=2.0, particle_spacing=1.0,
-                    rheology=Frictional(tan_phi=0.3))
+                    rheology=Frictional(tan_phi=0.3), stop_kinetic_fraction=0.0)
     sph.run_one_step()
     assert sph.at_rest
     steps, clock, before = sph.n_steps, sph.elapsed_time, sph.particles

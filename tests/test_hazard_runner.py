@@ -102,7 +102,7 @@ def slow_simulate(slow, grid, source_mask, source_thickness, keywords):
     if np.isclose(keywords["rheology"].tan_phi, slow):
         grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
         keywords = {**keywords, "rheology": Frictional(tan_phi=0.0), "max_duration": 86400.0,
-                    "rest_speed": 0.0}
+                    "rest_speed": 0.0, "stop_kinetic_fraction": 0.0}
     return simulate(grid, source_mask, source_thickness, keywords)
 
 

@@ -47,7 +47,7 @@ from .sampling import (
 from .store import MemberStore, member_key
 
 RUN_SETTINGS = ("particle_spacing", "max_duration", "depth_threshold", "rest_speed",
-                "density", "fluid_density")
+                "stop_kinetic_fraction", "max_particle_growth", "density", "fluid_density")
 """SPHRunout keywords that ``run_settings`` may set for every member."""
 
 NO_WORKERS_PATIENCE = 120.0
