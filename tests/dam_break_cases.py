@@ -164,10 +164,10 @@ def mangeney_case(h0=5.0, width=2.0, travel=5.0, slope_deg=30.0, friction_deg=20
     return _score(sph, x, depth, exact, region, s_front * cos, 0.0, h0 / cos)
 
 
-def bingham_deposit_case(max_wall=600.0, progress=False, spacing_ratio=None):
+def bingham_deposit_case(max_duration=120.0, stop_kinetic_fraction=0.01, spacing_ratio=None):
     """The paper's Bingham dam break (section 5): rho 1000, tau_y 10 kPa, mu 3000 Pa s, a
-    10 m deep reservoir 20 m long against a wall, run until the event ends (or
-    ``max_wall`` seconds of wall time). Returns the component and a report: the steps per
+    10 m deep reservoir 20 m long against a wall, run as a whole event (until it ends by
+    itself or at ``max_duration``). Returns the component and a report: steps per
     simulated second, when it ended, and the distal deposit's h**2 = C (x0 - x) fitted on
     ``runout__deposit_thickness`` against eq. (52)'s C = 2 tau_y / (rho g)."""
     import time
@@ -181,32 +181,30 @@ def bingham_deposit_case(max_wall=600.0, progress=False, spacing_ratio=None):
     spacing = None if spacing_ratio is None else spacing_ratio * NODE_SPACING
     sph = SPHRunout(grid, source_mask=source, source_thickness=10.0, density=rho,
                     rheology=Bingham(yield_stress=tau_y, viscosity=mu),
-                    particle_spacing=spacing, max_duration=600.0)
+                    particle_spacing=spacing, max_duration=max_duration,
+                    stop_kinetic_fraction=stop_kinetic_fraction)
     start = time.perf_counter()
-    history = []
-    while not sph.at_rest and time.perf_counter() - start < max_wall:
-        steps = sph.n_steps
-        sph.run_one_step(dt=1.0)
-        speed = float(sph.particles["speed"].max())
-        history.append((sph.elapsed_time, sph.n_steps - steps, speed))
-        if progress:
-            print(f"  t {sph.elapsed_time:6.1f} s: {sph.n_steps - steps:6d} steps, "
-                  f"v_max {speed:.3g} m/s, {time.perf_counter() - start:.1f} s wall",
-                  flush=True)
+    sph.run_one_step()
+    wall = time.perf_counter() - start
+    ended_at = sph.elapsed_time
+    resting = sph.particles
+    sph.run_one_step(dt=10.0)  # stays at rest?
+    moved = float(np.hypot(sph.particles.x - resting.x, sph.particles.y - resting.y).max())
     x, deposit = channel_profile(sph)
     covered = np.flatnonzero(deposit > 0.01)
     x_end = float(x[covered[-1]]) if covered.size else float("nan")
     # the outer 30 % of the deposit, less its last two nodes (a node there is partly
     # covered: its cell holds the tip)
     distal = (x > 0.7 * x_end) & (x < x_end - 2 * NODE_SPACING) & (deposit > 0.0)
-    slope, intercept = np.polyfit(x[distal], deposit[distal] ** 2, 1)
+    slope, _ = np.polyfit(x[distal], deposit[distal] ** 2, 1)
     expected = bingham_front_coefficient(tau_y, rho)
     return sph, {
-        "at rest": sph.at_rest,
-        "ended at (s)": sph.elapsed_time,
+        "ended by itself": ended_at < max_duration,
+        "ended at (s)": ended_at,
         "steps": sph.n_steps,
-        "steps per simulated second": [round(n / 1.0) for _, n, _ in history[:12]],
-        "largest speed each second (m/s)": [round(v, 4) for _, _, v in history[:12]],
+        "steps per simulated second": sph.n_steps / max(sph.elapsed_time, 1e-12),
+        "wall time of the event (s)": wall,
+        "largest move in 10 s more (m)": moved,
         "deposit end (m)": x_end,
         "h^2 coefficient": -slope,
         "eq. 52": expected,
