@@ -77,7 +77,8 @@ def test_path_through_closed_nodes_is_refused():
 
 
 def test_cli_keeps_runout_metrics_importable():
-    from landlab_sphflow import cli
+    from landlab_sphflow import analysis, cli
     from landlab_sphflow.hazard import members
 
     assert cli.runout_metrics is runout_metrics is members.runout_metrics
+    assert cli.DEPOSIT_THRESHOLD is analysis.DEPOSIT_THRESHOLD is members.DEPOSIT_THRESHOLD

@@ -14,7 +14,7 @@ import numpy as np
 import xarray as xr
 from landlab import RasterModelGrid
 
-from ..analysis import runout_metrics
+from ..analysis import DEPOSIT_THRESHOLD, runout_metrics
 from ..component import SPHRunout
 from ..interrupts import WallClockLimit, wall_clock_limit
 from .sampling import (
@@ -47,10 +47,6 @@ MEMBER_SCALARS = (
 )
 """Numbers kept for every member: runout (as ``sphflow demo`` measures it), volumes (m**3),
 work and simulated time (s), ``at_rest`` (1 or 0) and the wall time of the run (s)."""
-
-DEPOSIT_THRESHOLD = 0.1
-"""Deposit thickness (m) above which a node counts towards a member's runout length."""
-
 
 @dataclass(frozen=True)
 class SourceScenario:
