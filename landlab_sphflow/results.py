@@ -3,7 +3,10 @@
 The node fields of a :class:`~landlab.RasterModelGrid` become variables on dims ``(y, x)``
 with the node coordinates, the units and descriptions of the component's ``_info`` as
 attributes, and whatever describes the run (case name, rheology, volume balance) as global
-attributes. :func:`read_netcdf` reads such a file back (fully loaded, file closed).
+attributes. :func:`dataset_to_netcdf` writes such a dataset and :func:`netcdf_to_dataset`
+reads it back (fully loaded, file closed). A grid's fields go to and from a georeferenced
+NetCDF file through :func:`landlab_sphflow.io.write_netcdf` and
+:func:`landlab_sphflow.io.read_netcdf`, which build on these.
 """
 import dataclasses
 import numbers
@@ -171,12 +174,6 @@ def fields_to_dataset(grid, names=None, attrs=None, extra=None):
     return ds
 
 
-def write_netcdf(grid, path, names=None, attrs=None, extra=None):
-    """Write the grid's fields (see :func:`fields_to_dataset`) to NetCDF; returns the path."""
-    ds = fields_to_dataset(grid, names=names, attrs=attrs, extra=extra)
-    return dataset_to_netcdf(ds, path)
-
-
 def dataset_to_netcdf(ds, path):
     """Write a results dataset to NetCDF (float variables compressed); returns the path."""
     path = os.fspath(path)
@@ -192,8 +189,9 @@ def dataset_to_netcdf(ds, path):
     return path
 
 
-def read_netcdf(path):
-    """A results file as an ``xarray.Dataset``, loaded into memory and closed."""
+def netcdf_to_dataset(path):
+    """A NetCDF file as an ``xarray.Dataset``, loaded into memory and closed (the inverse of
+    :func:`dataset_to_netcdf`)."""
     with xr.open_dataset(path) as ds:
         return ds.load()
 

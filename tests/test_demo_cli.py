@@ -8,7 +8,7 @@ import pytest
 
 from landlab_sphflow import cli
 from landlab_sphflow.examples import tuostolo_basin
-from landlab_sphflow.results import dataset_to_grid, read_netcdf
+from landlab_sphflow.results import dataset_to_grid, netcdf_to_dataset
 
 CASES = ("case2_dry", "case9_saturated")
 MAPS = ("deposit_thickness", "peak_velocity", "arrival_time")
@@ -64,7 +64,7 @@ def test_saturated_runs_further_and_volume_closes(quick_demo):
 
 def test_netcdf_round_trip(quick_demo):
     output, _ = quick_demo
-    ds = read_netcdf(output / "case9_saturated.nc")
+    ds = netcdf_to_dataset(output / "case9_saturated.nc")
     grid, mask, thickness = tuostolo_basin(spacing=cli.QUICK_GRID_SPACING)
     assert ds["topographic__elevation"].dims == ("y", "x")
     assert ds["topographic__elevation"].shape == grid.shape
@@ -115,7 +115,7 @@ def test_run_subcommand_on_ascii(tmp_path):
                        "--spacing", "1.0", "--no-progress", "--output", str(tmp_path / "out"),
                        "--name", "plane"])
     assert status == 0
-    ds = read_netcdf(tmp_path / "out" / "plane.nc")
+    ds = netcdf_to_dataset(tmp_path / "out" / "plane.nc")
     assert ds.attrs["volume_relative_error"] < 1e-10
     assert float(ds["runout__deposit_thickness"].max()) > 0.0
     assert (tmp_path / "out" / "plane_deposit_thickness.png").exists()

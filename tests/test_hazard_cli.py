@@ -7,7 +7,7 @@ import pytest
 
 from landlab_sphflow import cli
 from landlab_sphflow.hazard.config import EXAMPLE_CONFIG, load_config
-from landlab_sphflow.results import read_netcdf
+from landlab_sphflow.results import netcdf_to_dataset
 
 COARSE = {  # the example at 40 m nodes and 20 m particles: about a second a member
     "spacing = 20.0": "spacing = 40.0",
@@ -49,7 +49,7 @@ def test_hazard_command_writes_the_ensemble_and_maps(tmp_path):
     assert status == 0, text
     assert "members: 3 (3 finished, 0 failed, 0 read back from the store)" in text
     output = tmp_path / "hazard_output"
-    ens = read_netcdf(output / "ensemble.nc")
+    ens = netcdf_to_dataset(output / "ensemble.nc")
     assert ens["runout__peak_flow_depth"].dims == ("member", "y", "x")
     assert list(ens["member_status"].values) == ["ok"] * 3
     p = ens["exceedance__peak_flow_depth"].sel(peak_flow_depth_threshold=0.5).values

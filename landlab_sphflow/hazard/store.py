@@ -15,7 +15,7 @@ import types
 import numpy as np
 
 from .. import __version__
-from ..results import dataset_to_netcdf, read_netcdf
+from ..results import dataset_to_netcdf, netcdf_to_dataset
 
 
 def _jsonable(value):
@@ -120,7 +120,7 @@ class MemberStore:
         path = self.path(member)
         if not os.path.exists(path):
             return None
-        ds = read_netcdf(path)
+        ds = netcdf_to_dataset(path)
         return ds if ds.attrs.get("member_key") == key else None
 
     def save(self, member, ds):

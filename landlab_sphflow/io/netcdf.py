@@ -5,8 +5,8 @@ from ..results import (
     dataset_to_grid,
     dataset_to_netcdf,
     fields_to_dataset,
+    netcdf_to_dataset,
 )
-from ..results import read_netcdf as read_netcdf_dataset
 from .common import (
     GRID_MAPPING_NAME, crs_to_wkt, existing_file, field_names, grid_crs, output_path,
     set_crs,
@@ -177,7 +177,7 @@ def read_netcdf(path, name="topographic__elevation", close_nodata=True):
         If ``close_nodata`` and the file has no variable ``name``.
     """
     path = existing_file(path)
-    ds = read_netcdf_dataset(path)
+    ds = netcdf_to_dataset(path)
     if close_nodata and name not in ds:
         raise ValueError(f"name: {path!r} has no variable {name!r} (has: {', '.join(ds)})")
     grid = dataset_to_grid(ds)
