@@ -167,6 +167,35 @@ def load_layer(path, grid, name, where, key, fill=0.0):
     return values
 
 
+def load_thickness(base, where, value, grid):
+    """``(thickness, path)``: the node array of the source thickness raster named by
+    ``value`` (relative to the config's folder ``base``) on ``grid``, NODATA as 0."""
+    path = file_path(base, where, "thickness", value)
+    return load_layer(path, grid, "source__thickness", where, "thickness"), path
+
+
+def source_on_core(grid, thickness, mask=None):
+    """``(mask, thickness, dropped)`` of a source: the nodes of ``mask`` (default: where
+    ``thickness`` > 0) that are core nodes, the thickness there (0 elsewhere), and how
+    many source nodes were left out as closed or edge nodes.
+
+    Examples
+    --------
+    >>> from landlab import RasterModelGrid
+    >>> grid = RasterModelGrid((3, 4))
+    >>> mask, thickness, dropped = source_on_core(grid, np.full(12, 2.0))
+    >>> int(mask.sum()), float(thickness.sum()), dropped
+    (2, 4.0, 10)
+    """
+    thickness = np.asarray(thickness, dtype=float)
+    if mask is None:
+        mask = thickness > 0.0
+    core = grid.status_at_node == grid.BC_NODE_IS_CORE
+    dropped = int((mask & ~core).sum())
+    mask = mask & core
+    return mask, np.where(mask, thickness, 0.0), dropped
+
+
 def _read(reader, path, where, **kwargs):
     try:
         return reader(path, **kwargs)

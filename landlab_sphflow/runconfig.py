@@ -15,8 +15,8 @@ import numpy as np
 
 from .analysis import DEPOSIT_THRESHOLD
 from .config_inputs import (
-    ConfigError, boolean, check_keys, file_path, load_layer, number, read_terrain, read_toml,
-    text,
+    ConfigError, boolean, check_keys, file_path, load_layer, load_thickness, number,
+    read_terrain, read_toml, source_on_core, text,
 )
 from .rheology import Bingham, Frictional, Voellmy
 
@@ -277,8 +277,7 @@ def _source(section, grid, example_source, base, inputs, notes):
             mask = load_layer(path, grid, "source__mask", where, "mask") > 0.0
             inputs["source_mask"] = os.path.abspath(path)
         if raster:
-            path = file_path(base, where, "thickness", thickness_value)
-            thickness = load_layer(path, grid, "source__thickness", where, "thickness")
+            thickness, path = load_thickness(base, where, thickness_value, grid)
             inputs["source"] = os.path.abspath(path)
         elif thickness_value is None:
             raise ConfigError("config [source]: a mask needs a thickness (a number or a "
@@ -287,24 +286,20 @@ def _source(section, grid, example_source, base, inputs, notes):
             value = number(where, "thickness", thickness_value, low=0.0, low_open=True)
             thickness = np.full(grid.number_of_nodes, value)
     thickness = np.asarray(thickness, dtype=float) * factor
-    if mask is None:
-        mask = thickness > 0.0
-    elif (bad := mask & ~(thickness > 0.0)).any():
+    if mask is not None and (bad := mask & ~(thickness > 0.0)).any():
         node = np.flatnonzero(bad)[0]
         raise ConfigError(
             f"config [source] thickness must be > 0 on every source node (times "
             f"thickness_factor {factor:g}); it is not at {bad.sum()} node(s), e.g. node "
             f"{node} with {thickness[node]:g}")
-    core = grid.status_at_node == grid.BC_NODE_IS_CORE
-    dropped = int((mask & ~core).sum())
+    mask, thickness, dropped = source_on_core(grid, thickness, mask)
     if dropped:
         notes.append(f"{dropped} source node(s) on closed or edge nodes of the DEM were left "
                      "out")
-    mask = mask & core
     if not mask.any():
         raise ConfigError("config [source]: the source covers no core node of the DEM "
                           "(NODATA, the grid's edge, or thickness <= 0 everywhere)")
-    return mask, np.where(mask, thickness, 0.0)
+    return mask, thickness
 
 
 def _soil(section, grid, base, inputs):

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config_inputs import (
-    ConfigError, boolean, check_keys, file_path, load_layer, number, read_terrain, read_toml,
-    text,
+    ConfigError, boolean, check_keys, load_thickness, number, read_terrain, read_toml,
+    source_on_core, text,
 )
 from .members import SourceScenario
 from .reductions import HazardReductions, IntensityThresholds
@@ -193,14 +193,12 @@ def _sources(items, grid, example_source, base):
                                   "example terrain")
             scenarios.append(SourceScenario(name, *example_source))
             continue
-        path = file_path(base, where, "thickness", item["thickness"])
-        values = load_layer(path, grid, "source__thickness", where, "thickness")
-        values = np.where(np.isfinite(values) & (values > 0.0), values, 0.0)
-        mask = (values > 0.0) & (grid.status_at_node == grid.BC_NODE_IS_CORE)
+        values, _ = load_thickness(base, where, item["thickness"], grid)
+        mask, thickness, _ = source_on_core(grid, values)
         if not mask.any():
             raise ConfigError(f"config [[sources]] {name!r}: no positive thickness on core "
                               "nodes")
-        scenarios.append(SourceScenario(name, mask, np.where(mask, values, 0.0)))
+        scenarios.append(SourceScenario(name, mask, thickness))
     return scenarios
 
 
