@@ -13,7 +13,7 @@ from landlab_sphflow.coupling import (
     saturation_from_water_table,
 )
 
-from .test_validation import assert_rejected
+from .test_input_validation import assert_rejected
 
 DENSITY = 2000.0
 FLUID_DENSITY = 1000.0
