@@ -1,14 +1,12 @@
 """landlab_sphflow: depth-integrated, pore-pressure-coupled SPH runout as a Landlab component."""
 import os
 
-# Idle OpenMP threads spin briefly, then sleep: a step has several short parallel passes
-# with short serial gaps between them, and waking a sleeping thread costs ~70 us a pass
-# here against ~2 us for a spinning one (AvaFrame's parabola: 6-15 % faster on 2 threads
-# than with OMP_WAIT_POLICY=PASSIVE, benchmarks/README.md). GNU OpenMP's GOMP_SPINCOUNT
-# of 10000 is ~0.15-0.5 ms of spinning here, bounded by the serial gaps; libgomp's own
-# default (300000 spins) took 2 threads to 1.8x the one-thread time on a machine shared
-# with other work (2026-12-12), and unbounded spinning (OMP_WAIT_POLICY=ACTIVE) the
-# parabola from ~6 s to 12-14 s.
+# numba's OpenMP threads spin briefly before they sleep: a step has several short parallel
+# passes with short serial gaps between them, and a sleeping thread must be woken for each,
+# which costs far more than a spinning one answering. GOMP_SPINCOUNT=10000 bounds the spin
+# at about the length of those gaps, so a longer wait still sleeps (libgomp's default spins
+# 30 times longer; OMP_WAIT_POLICY=ACTIVE never sleeps). benchmarks/openmp_wait.py measures
+# the settings (figures in benchmarks/README.md).
 # Must be set before numba starts its threads; a value the user set for either is kept.
 if "GOMP_SPINCOUNT" not in os.environ and "OMP_WAIT_POLICY" not in os.environ:
     os.environ["GOMP_SPINCOUNT"] = "10000"

@@ -5,10 +5,10 @@ Plain functions of node arrays (and, for the source helper, of a grid), so a Lan
 script can go LandslideProbability -> SPHRunout -> an erosion or diffusion component on one
 grid without renaming fields.
 
-Hydrology -> pore pressure (DESIGN.md, eqs. 31-34). The frictional law needs, per particle,
-the saturated fraction hw_rel = h_w / h of its column and the initial basal excess pore
-pressure P1(0). With ``SPHRunout(saturation=...)`` hw_rel is taken per node and each
-particle gets the value of the source node it is seeded in:
+Hydrology -> pore pressure (Pastor et al. 2009, eqs. 31-34; see docs/physics.md). The
+frictional law needs, per particle, the saturated fraction hw_rel = h_w / h of its column
+and the initial basal excess pore pressure P1(0). With ``SPHRunout(saturation=...)``
+hw_rel is taken per node and each particle gets the value of the source node it is seeded in:
 
 - relative wetness (``soil__mean_relative_wetness`` of LandslideProbability, the height of
   the perched water table over the soil thickness): hw_rel = wetness clipped to [0, 1]

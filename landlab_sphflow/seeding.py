@@ -104,7 +104,8 @@ def lattice_size(source_nodes, thickness, dx, dy, n_cols, spacing):
 
 
 def initial_pore_pressure(rheology, depth, g_n, density, fluid_density, hw_rel):
-    """P1(0) = pw_rel (rho g_n h - rho_w g_n h_w), h_w = hw_rel h (DESIGN.md, eqs. 31-34).
+    """P1(0) = pw_rel (rho g_n h - rho_w g_n h_w), h_w = hw_rel h (Pastor et al. 2009,
+    eqs. 31-34; see docs/physics.md).
 
     ``hw_rel`` is each particle's saturated fraction (the rheology's scalar or sampled from
     hydrology fields, see :mod:`landlab_sphflow.coupling`). Zero where the material is dry
