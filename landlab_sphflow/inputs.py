@@ -17,6 +17,7 @@ from .coupling import (
 )
 from .particles import GHOST_FACTOR, N_CELL_ROWS, N_FIELDS
 from .rheology import Frictional
+from .seeding import lattice_size
 from .terrain import ACTIVE, OPEN, WALL
 
 NODATA = -9999.0
@@ -245,3 +246,83 @@ def node_kinds(grid):
     kind[status == NodeStatus.CORE] = ACTIVE
     kind[status == NodeStatus.CLOSED] = WALL
     return kind
+
+
+def check_run_keywords(grid, source_mask, source_thickness, density, fluid_density,
+                       particle_spacing, max_duration, depth_threshold, rest_speed,
+                       stop_kinetic_fraction, max_particle_growth):
+    """Check a source and the scalar keywords of :class:`~landlab_sphflow.SPHRunout` as
+    the component does, with its messages, and build nothing (no terrain, no particles,
+    no engine call).
+
+    Returns
+    -------
+    dict
+        The checked scalar keywords, by name (``particle_spacing`` resolved).
+
+    Examples
+    --------
+    >>> from landlab import RasterModelGrid
+    >>> grid = RasterModelGrid((4, 5), xy_spacing=2.0)
+    >>> _ = grid.add_zeros("topographic__elevation", at="node")
+    >>> keywords = dict(density=2000.0, fluid_density=1000.0, particle_spacing=None,
+    ...                 max_duration=600.0, depth_threshold=0.05, rest_speed=1e-3,
+    ...                 stop_kinetic_fraction=0.01, max_particle_growth=1.0)
+    >>> check_run_keywords(grid, grid.core_nodes[:2], 1.0, **keywords)
+    Traceback (most recent call last):
+    ...
+    ValueError: source_mask must have one value per node, shape (20,); got shape (2,)
+    >>> mask = np.isin(np.arange(20), grid.core_nodes)
+    >>> check_run_keywords(grid, mask, 1.0, **keywords)["particle_spacing"]
+    1.0
+    """
+    density = positive("density", density)
+    fluid_density = positive("fluid_density", fluid_density, allow_zero=True)
+    if fluid_density > density:
+        raise ValueError(
+            f"fluid_density ({fluid_density}) must not exceed density ({density})"
+        )
+    spacing = read_particle_spacing(grid, particle_spacing)
+    checked = {
+        "density": density,
+        "fluid_density": fluid_density,
+        "particle_spacing": spacing,
+        "max_duration": positive("max_duration", max_duration),
+        "depth_threshold": positive("depth_threshold", depth_threshold),
+        "rest_speed": positive("rest_speed", rest_speed, allow_zero=True),
+        "stop_kinetic_fraction": positive("stop_kinetic_fraction", stop_kinetic_fraction,
+                                          allow_zero=True),
+        "max_particle_growth": positive("max_particle_growth", max_particle_growth),
+    }
+    if checked["stop_kinetic_fraction"] >= 1.0:
+        raise ValueError(
+            f"stop_kinetic_fraction must be < 1, got {stop_kinetic_fraction!r}"
+        )
+    if checked["max_particle_growth"] < 1.0:
+        raise ValueError(
+            f"max_particle_growth must be >= 1 (1: no splitting), got "
+            f"{max_particle_growth!r}"
+        )
+    kind = node_kinds(grid)
+    elevation = np.asarray(grid.at_node["topographic__elevation"], dtype=float)
+    bad = (kind != WALL) & ~(np.isfinite(elevation) & (elevation != NODATA))
+    if bad.any():
+        raise ValueError(
+            f"topographic__elevation is NaN or NODATA ({NODATA:g}) at {bad.sum()} "
+            f"node(s) that are not closed (first: node {np.flatnonzero(bad)[0]}); "
+            "close them, e.g. with grid.set_nodata_nodes_to_closed"
+        )
+    mask = read_source_mask(grid, source_mask)
+    if mask.any() and source_thickness is None:
+        raise ValueError("source_thickness is required when a source_mask is given")
+    thickness = read_source_thickness(grid, source_thickness, mask)
+    off_domain = mask & (kind != ACTIVE)
+    if off_domain.any():
+        raise ValueError(
+            f"source_mask selects {off_domain.sum()} node(s) that are not core nodes "
+            f"(first: node {np.flatnonzero(off_domain)[0]})"
+        )
+    nodes = np.flatnonzero(mask)
+    check_particle_count(lattice_size(nodes, thickness[nodes], grid.dx, grid.dy,
+                                      grid.shape[1], spacing), spacing, min(grid.dx, grid.dy))
+    return checked

@@ -53,7 +53,8 @@ def table(n=3):
 
 
 def logged_simulate(log_dir, fail_above, grid, source_mask, source_thickness, keywords):
-    """:func:`simulate`, leaving one file per try in ``log_dir``; raises for tan_phi > fail_above."""
+    """:func:`simulate`, leaving one file per try in ``log_dir``; raises for tan_phi >
+    fail_above."""
     tan_phi = keywords["rheology"].tan_phi
     with open(os.path.join(log_dir, f"{tan_phi:.6f}-{uuid.uuid4().hex}"), "w"):
         pass
@@ -347,6 +348,24 @@ def test_bad_input_raises_before_anything_is_written(tmp_path):
     with pytest.raises(ValueError, match="source scenario 'edge': source_mask selects"):
         run_ensemble(grid, [outside], table(), serial=True, store=store)
     assert not store.exists()
+
+
+def test_settings_are_checked_without_building_a_run(monkeypatch):
+    """The checks before any member runs seed no particles and call no engine."""
+    from landlab_sphflow import simulation
+    from landlab_sphflow.hazard import runner
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("a Simulation was built to check the settings")
+
+    monkeypatch.setattr(simulation.Simulation, "__init__", no_simulation)
+    grid, scenarios = plane()
+    terrain = runner.EnsembleTerrain.from_grid(grid, runner.as_scenarios(scenarios))
+    assert runner._check_settings({"particle_spacing": 1.0}, terrain) == {
+        "particle_spacing": 1.0}
+    with pytest.raises(ValueError, match=r"source scenario '\w+': max_particle_growth must "
+                                         r"be >= 1"):
+        runner._check_settings({"max_particle_growth": 0.5}, terrain)
 
 
 def test_member_numbers_are_recorded(serial_run):

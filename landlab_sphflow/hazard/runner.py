@@ -13,6 +13,7 @@ members whose file holds the same key (parameters, settings, terrain, member fun
 :func:`~.store.member_key`), which resumes an interrupted ensemble without rerunning what
 had finished.
 """
+import inspect
 import numbers
 import os
 import time
@@ -24,7 +25,7 @@ import pandas as pd
 import xarray as xr
 
 from ..component import SPHRunout
-from ..inputs import positive
+from ..inputs import check_run_keywords, positive
 from .members import (
     MEMBER_FIELDS,
     MEMBER_SCALARS,
@@ -49,6 +50,13 @@ from .store import MemberStore, member_key
 RUN_SETTINGS = ("particle_spacing", "max_duration", "depth_threshold", "rest_speed",
                 "stop_kinetic_fraction", "max_particle_growth", "density", "fluid_density")
 """SPHRunout keywords that ``run_settings`` may set for every member."""
+
+COMPONENT_DEFAULTS = {
+    name: parameter.default
+    for name, parameter in inspect.signature(SPHRunout.__init__).parameters.items()
+    if name in RUN_SETTINGS
+}
+"""SPHRunout's defaults of :data:`RUN_SETTINGS` (what a member runs with unless set)."""
 
 NO_WORKERS_PATIENCE = 120.0
 """Seconds an ensemble waits on a cluster without workers before it records the members
@@ -80,10 +88,11 @@ def _check_settings(settings, terrain):
             f"run_settings: unknown keyword(s) {', '.join(unknown)}; valid keywords are: "
             f"{', '.join(RUN_SETTINGS)}"
         )
-    for scenario in terrain.scenarios.values():  # SPHRunout's own checks, nothing run
+    keywords = {**COMPONENT_DEFAULTS, **settings}
+    grid = terrain.make_grid()
+    for scenario in terrain.scenarios.values():  # SPHRunout's checks; nothing is built
         try:
-            SPHRunout(terrain.make_grid(), source_mask=scenario.mask,
-                      source_thickness=scenario.thickness, **settings)
+            check_run_keywords(grid, scenario.mask, scenario.thickness, **keywords)
         except ValueError as error:
             raise ValueError(f"source scenario {scenario.name!r}: {error}") from None
     return settings
@@ -92,8 +101,8 @@ def _check_settings(settings, terrain):
 def _check_densities(rows, settings):
     for member, row in enumerate(rows):
         keywords = {**settings, **{k: row[k] for k in ("density", "fluid_density") if k in row}}
-        density = keywords.get("density", 2000.0)
-        fluid = keywords.get("fluid_density", 1000.0)
+        density = keywords.get("density", COMPONENT_DEFAULTS["density"])
+        fluid = keywords.get("fluid_density", COMPONENT_DEFAULTS["fluid_density"])
         if fluid > density:
             raise ValueError(
                 f"parameter table, member {member}: fluid_density ({fluid}) must not exceed "
