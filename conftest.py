@@ -1,4 +1,5 @@
-"""Root pytest configuration: legacy numpy printing, as Landlab does, so doctests read the same on numpy 1 and 2."""
+"""Root pytest configuration: legacy numpy printing, as Landlab does, so doctests read the
+same on numpy 1 and 2."""
 import numpy as np
 import pytest
 

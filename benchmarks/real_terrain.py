@@ -23,9 +23,10 @@ Per case:
 Metrics against AvaFrame's (stored) peak files: footprint IoU (peak thickness > 0.1 m, both
 slope-normal), travel angle of each, median peak thickness over each footprint and their
 ratio, median peak speed over each footprint (ours: ``runout__peak_velocity`` as the engine
-writes it: the speed along the surface, as AvaFrame's), the energy audit's largest gain and worst free-fall ratio, steps, wall
-time, the wall-time ratio AvaFrame / ours, and the issue's pass/fail per criterion. A PNG of
-the two footprints per case goes to ``--out`` (default a new folder under /tmp).
+writes it: the speed along the surface, as AvaFrame's), the energy audit's largest gain and
+worst free-fall ratio, steps, wall time, the wall-time ratio AvaFrame / ours, and the
+issue's pass/fail per criterion. A PNG of the two footprints per case goes to ``--out``
+(default a new folder under /tmp).
 """
 import argparse
 import json
@@ -210,7 +211,7 @@ def main(argv=None):
 
         shown = [0.0]
 
-        def progress(sph, audit):
+        def progress(sph, audit, name=name, shown=shown):
             if audit.wall_time >= shown[0] + 20.0:
                 shown[0] = audit.wall_time
                 print(f"  {name}: t = {sph.elapsed_time:.1f} s, {sph.n_steps} steps, "

@@ -388,12 +388,14 @@ def build_parser():
 
     p = sub.add_parser("demo", parents=[common, demo_common],
                        help="synthetic Tuostolo basin, dry (Case 2) and saturated (Case 9)",
-                       description=__doc__.split("``sphflow run CONFIG``")[0].split("``sphflow demo``")[1],
+                       description=__doc__.split("``sphflow run CONFIG``")[0]
+                       .split("``sphflow demo``")[1],
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--output", default="sphflow_demo",
                    help="output directory (default sphflow_demo)")
     p.add_argument("--spacing", type=float, default=None,
-                   help=f"particle spacing, m (default {DEMO_SPACING}; {QUICK_SPACING} with --quick)")
+                   help=f"particle spacing, m (default {DEMO_SPACING}; {QUICK_SPACING} with "
+                        "--quick)")
     p.add_argument("--grid-spacing", type=float, default=None,
                    help=f"node spacing of the terrain, m (default {DEMO_GRID_SPACING}; "
                         f"{QUICK_GRID_SPACING} with --quick)")

@@ -57,10 +57,10 @@ def number(where, key, value, low=None, high=None, low_open=False, integer=False
     --------
     >>> number("run", "density", 2000)
     2000.0
-    >>> number("run", "density", "2000")
+    >>> number("run", "density", "2000")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    landlab_sphflow.config_inputs.ConfigError: config [run] density must be a number, got '2000' (text)
+    landlab_sphflow.config_inputs.ConfigError: config [run] density must be a number, got ...
     """
     kind = "an integer" if integer else "a number"
     if isinstance(value, bool) or not isinstance(value, int | float) or (

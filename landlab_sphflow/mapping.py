@@ -6,8 +6,8 @@ volume. The footprint follows the area a particle covers, sqrt(V/h) (its spacing
 particle no wider than a cell goes to the four nodes around it (bilinear weights); a wider
 one, in a thin sheet whose particles lie further apart than the nodes, to the nodes within
 its kernel (up to four cells), so the field stays continuous. Speed at a node is the
-volume-weighted mean particle speed along the basal surface. Only the window of nodes around the particles is
-visited, so the cost follows the flow, not the raster.
+volume-weighted mean particle speed along the basal surface. Only the window of nodes
+around the particles is visited, so the cost follows the flow, not the raster.
 The scatter is serial: the result does not depend on threads.
 """
 import math

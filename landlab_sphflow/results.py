@@ -69,8 +69,14 @@ def rheology_attrs(rheology, prefix="rheology"):
     Examples
     --------
     >>> from landlab_sphflow import Frictional
-    >>> rheology_attrs(Frictional(tan_phi=0.4))
-    {'rheology': 'Frictional', 'rheology_tan_phi': 0.4, 'rheology_tan_delta': 'none', 'rheology_pw_rel': 0.0, 'rheology_hw_rel': 0.0, 'rheology_b_fact': 0.0}
+    >>> for key, value in rheology_attrs(Frictional(tan_phi=0.4)).items():
+    ...     print(key, value)
+    rheology Frictional
+    rheology_tan_phi 0.4
+    rheology_tan_delta none
+    rheology_pw_rel 0.0
+    rheology_hw_rel 0.0
+    rheology_b_fact 0.0
     """
     attrs = {prefix: type(rheology).__name__}
     for field in dataclasses.fields(rheology):
@@ -210,7 +216,8 @@ def dataset_to_grid(ds, names=None):
     >>> back = dataset_to_grid(fields_to_dataset(grid))
     >>> back.shape, back.dx, back.dy, back.xy_of_lower_left
     ((3, 4), 2.0, 5.0, (10.0, 20.0))
-    >>> bool(np.array_equal(back.at_node["topographic__elevation"], grid.at_node["topographic__elevation"]))
+    >>> bool(np.array_equal(back.at_node["topographic__elevation"],
+    ...                     grid.at_node["topographic__elevation"]))
     True
     """
     from landlab import RasterModelGrid

@@ -177,9 +177,10 @@ def load_run_config(path_or_text, overrides=None):
     >>> config.grid.dx, type(config.rheology).__name__, config.keywords["output_interval"]
     (10.0, 'Frictional', 2.0)
     >>> load_run_config(EXAMPLE_RUN_CONFIG.replace("maps = true", 'maps = "false"'))
+    ... # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    landlab_sphflow.config_inputs.ConfigError: config [output] maps must be true or false, got 'false' (text)
+    landlab_sphflow.config_inputs.ConfigError: config [output] maps must be true or false, ...
     """
     data, base = read_toml(path_or_text) if path_or_text is not None else ({}, os.getcwd())
     for section, values in (overrides or {}).items():

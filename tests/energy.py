@@ -233,11 +233,11 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
     Stops when the event ends by itself (no particle left, the engine's event end — all at
     rest, none faster than the component's rest speed, or the kinetic energy down to its
     stopping fraction of the peak — or none faster horizontally than ``rest_speed``,
-    checked at the end of each chunk), at ``max_time`` simulated seconds, or once the ``run_one_step``
-    calls have taken ``wall_budget`` seconds. A chunk is at most ``max_chunk_steps`` steps
-    (see :func:`advance`) and shrinks when the steps get slow, so the budget is not overrun
-    by more than about ``max_chunk_wall`` seconds. An engine error (non-finite positions)
-    stops the run and is reported in ``stop``.
+    checked at the end of each chunk), at ``max_time`` simulated seconds, or once the
+    ``run_one_step`` calls have taken ``wall_budget`` seconds. A chunk is at most
+    ``max_chunk_steps`` steps (see :func:`advance`) and shrinks when the steps get slow, so
+    the budget is not overrun by more than about ``max_chunk_wall`` seconds. An engine error
+    (non-finite positions) stops the run and is reported in ``stop``.
 
     Parameters
     ----------

@@ -1,4 +1,5 @@
-"""``sphflow hazard CONFIG``: the TOML config end to end (coarse demo basin, serial) and its checks."""
+"""``sphflow hazard CONFIG``: the TOML config end to end (coarse demo basin, serial) and its
+checks."""
 import contextlib
 import io
 

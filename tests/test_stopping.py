@@ -46,8 +46,8 @@ def test_bingham_dam_break_deposit():
     slope, intercept = np.polyfit(x[distal], h[distal] ** 2, 1)
     coefficient = -slope
     expected = bingham_front_coefficient(tau_y, rho)
-    print(f"Bingham: stopped at {stopped_at:.1f} s, then moved {moved:.2e} m in 10 s, front {x0:.2f} m, "
-          f"h^2 coefficient {coefficient:.3f} vs {expected:.3f} m")
+    print(f"Bingham: stopped at {stopped_at:.1f} s, then moved {moved:.2e} m in 10 s, "
+          f"front {x0:.2f} m, h^2 coefficient {coefficient:.3f} vs {expected:.3f} m")
     assert abs(coefficient - expected) <= 0.10 * expected
 
 
@@ -66,7 +66,8 @@ def test_pile_below_friction_angle_does_not_move():
     sph.run_one_step(dt=10.0)
     end = sph.particles
     moved = float(np.hypot(end.x - start.x, end.y - start.y).max())
-    print(f"Pile: {sph.n_steps} steps over {sph.elapsed_time:.1f} s, largest displacement {moved:.3e} m")
+    print(f"Pile: {sph.n_steps} steps over {sph.elapsed_time:.1f} s, largest displacement "
+          f"{moved:.3e} m")
     assert sph.elapsed_time == pytest.approx(10.0)
     assert sph.n_steps > 10
     assert moved < 1e-3

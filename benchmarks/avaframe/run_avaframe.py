@@ -221,7 +221,8 @@ def main(argv=None):
     parser.add_argument("--workdir", type=pathlib.Path, default=None,
                         help="folder for the avalanche directory (default: a new temp folder)")
     parser.add_argument("--out", type=pathlib.Path, required=True,
-                        help="folder for avaframe_parabola.json and .npz (avaframe_<case>.* with --case)")
+                        help="folder for avaframe_parabola.json and .npz "
+                             "(avaframe_<case>.* with --case)")
     parser.add_argument("--no-aimec", action="store_true",
                         help="skip AvaFrame's own runout angle (ana3AIMEC, after the run)")
     parser.add_argument("--case", type=pathlib.Path, default=None,

@@ -266,10 +266,10 @@ def load_config(path_or_text):
     >>> config = load_config(EXAMPLE_CONFIG)
     >>> len(config.parameters), config.scheduler, config.grid.dx
     (16, 'local', 20.0)
-    >>> load_config(EXAMPLE_CONFIG.replace("retries = 2", "retry = 2"))
+    >>> load_config(EXAMPLE_CONFIG.replace("retries = 2", "retry = 2"))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    landlab_sphflow.config_inputs.ConfigError: config [execution]: unknown key(s) retry; valid keys: ascii, maps, output, rasters, retries, scheduler, store, timeout, workers
+    landlab_sphflow.config_inputs.ConfigError: config [execution]: unknown key(s) retry; ...
     """
     data, base = read_toml(path_or_text)
     _unknown("top level", data, set(_SECTIONS) | {"sources"})

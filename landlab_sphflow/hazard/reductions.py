@@ -36,10 +36,10 @@ class IntensityThresholds:
     --------
     >>> IntensityThresholds(high_depth=2.0).high_depth
     2.0
-    >>> IntensityThresholds(medium_depth=2.0)
+    >>> IntensityThresholds(medium_depth=2.0)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: IntensityThresholds: need low_depth <= medium_depth <= high_depth and medium_flux <= high_flux, got depths 0.05, 2.0, 1.0 and fluxes 0.5, 1.0
+    ValueError: IntensityThresholds: need low_depth <= medium_depth <= high_depth ...
     """
 
     high_depth: float = 1.0
@@ -165,7 +165,8 @@ class HazardReductions:
             object.__setattr__(self, name, values)
         q = self.intensity_quantile
         if q is not None and not (0.0 <= float(q) <= 1.0):
-            raise ValueError(f"HazardReductions: intensity_quantile must be None or in [0, 1], got {q!r}")
+            raise ValueError(f"HazardReductions: intensity_quantile must be None or in [0, 1], "
+                             f"got {q!r}")
         if not isinstance(self.intensity, IntensityThresholds):
             raise ValueError("HazardReductions: intensity must be an IntensityThresholds")
 

@@ -175,8 +175,11 @@ def parameter_table(rows, scenarios=None):
     --------
     >>> table = parameter_table([{"tan_phi": 0.4}, {"tan_phi": 0.4, "pw_rel": 1.0}],
     ...                         scenarios=["north", "south"])
-    >>> table[["scenario", "tan_phi", "pw_rel"]].to_dict("list")
-    {'scenario': ['north', 'north', 'south', 'south'], 'tan_phi': [0.4, 0.4, 0.4, 0.4], 'pw_rel': [nan, 1.0, nan, 1.0]}
+    >>> for column, values in table[["scenario", "tan_phi", "pw_rel"]].to_dict("list").items():
+    ...     print(column, values)
+    scenario ['north', 'north', 'south', 'south']
+    tan_phi [0.4, 0.4, 0.4, 0.4]
+    pw_rel [nan, 1.0, nan, 1.0]
     """
     rows = [dict(row) for row in rows]
     if not rows:
@@ -263,10 +266,10 @@ def check_table(table):
 
     Examples
     --------
-    >>> check_table(pd.DataFrame({"tan_phii": [0.4]}))
+    >>> check_table(pd.DataFrame({"tan_phii": [0.4]}))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: parameter table: unknown column(s) 'tan_phii'; valid columns are: scenario, label, rheology, density, fluid_density, volume_factor, tan_phi, tan_delta, pw_rel, hw_rel, b_fact, yield_stress, viscosity, closure, in_plane_stress, mu, xi
+    ValueError: parameter table: unknown column(s) 'tan_phii'; valid columns are: scenario, ..., xi
     >>> check_table(pd.DataFrame({"tan_phi": [0.4, -0.1]}))
     Traceback (most recent call last):
     ...

@@ -66,7 +66,7 @@ def function_identity(function):
                 "keywords": repr(sorted(function.keywords.items()))}
     if not isinstance(function, types.FunctionType | types.MethodType):
         kind = type(function)
-        call = getattr(kind, "__call__", None)
+        call = getattr(kind, "__call__", None)  # noqa: B004 - the method itself, not a test
         return {"object": f"{kind.__module__}.{kind.__qualname__}",
                 "call": function_identity(call) if isinstance(call, types.FunctionType)
                 else repr(call),
