@@ -3,7 +3,10 @@
 The node fields of a :class:`~landlab.RasterModelGrid` become variables on dims ``(y, x)``
 with the node coordinates, the units and descriptions of the component's ``_info`` as
 attributes, and whatever describes the run (case name, rheology, volume balance) as global
-attributes. :func:`read_netcdf` reads such a file back (fully loaded, file closed).
+attributes. :func:`dataset_to_netcdf` writes such a dataset and :func:`netcdf_to_dataset`
+reads it back (fully loaded, file closed). A grid's fields go to and from a georeferenced
+NetCDF file through :func:`landlab_sphflow.io.write_netcdf` and
+:func:`landlab_sphflow.io.read_netcdf`, which build on these.
 """
 import dataclasses
 import numbers
@@ -66,8 +69,14 @@ def rheology_attrs(rheology, prefix="rheology"):
     Examples
     --------
     >>> from landlab_sphflow import Frictional
-    >>> rheology_attrs(Frictional(tan_phi=0.4))
-    {'rheology': 'Frictional', 'rheology_tan_phi': 0.4, 'rheology_tan_delta': 'none', 'rheology_pw_rel': 0.0, 'rheology_hw_rel': 0.0, 'rheology_b_fact': 0.0}
+    >>> for key, value in rheology_attrs(Frictional(tan_phi=0.4)).items():
+    ...     print(key, value)
+    rheology Frictional
+    rheology_tan_phi 0.4
+    rheology_tan_delta none
+    rheology_pw_rel 0.0
+    rheology_hw_rel 0.0
+    rheology_b_fact 0.0
     """
     attrs = {prefix: type(rheology).__name__}
     for field in dataclasses.fields(rheology):
@@ -171,12 +180,6 @@ def fields_to_dataset(grid, names=None, attrs=None, extra=None):
     return ds
 
 
-def write_netcdf(grid, path, names=None, attrs=None, extra=None):
-    """Write the grid's fields (see :func:`fields_to_dataset`) to NetCDF; returns the path."""
-    ds = fields_to_dataset(grid, names=names, attrs=attrs, extra=extra)
-    return dataset_to_netcdf(ds, path)
-
-
 def dataset_to_netcdf(ds, path):
     """Write a results dataset to NetCDF (float variables compressed); returns the path."""
     path = os.fspath(path)
@@ -192,8 +195,9 @@ def dataset_to_netcdf(ds, path):
     return path
 
 
-def read_netcdf(path):
-    """A results file as an ``xarray.Dataset``, loaded into memory and closed."""
+def netcdf_to_dataset(path):
+    """A NetCDF file as an ``xarray.Dataset``, loaded into memory and closed (the inverse of
+    :func:`dataset_to_netcdf`)."""
     with xr.open_dataset(path) as ds:
         return ds.load()
 
@@ -212,7 +216,8 @@ def dataset_to_grid(ds, names=None):
     >>> back = dataset_to_grid(fields_to_dataset(grid))
     >>> back.shape, back.dx, back.dy, back.xy_of_lower_left
     ((3, 4), 2.0, 5.0, (10.0, 20.0))
-    >>> bool(np.array_equal(back.at_node["topographic__elevation"], grid.at_node["topographic__elevation"]))
+    >>> bool(np.array_equal(back.at_node["topographic__elevation"],
+    ...                     grid.at_node["topographic__elevation"]))
     True
     """
     from landlab import RasterModelGrid

@@ -15,7 +15,7 @@ import types
 import numpy as np
 
 from .. import __version__
-from ..results import dataset_to_netcdf, read_netcdf
+from ..results import dataset_to_netcdf, netcdf_to_dataset
 
 
 def _jsonable(value):
@@ -66,7 +66,7 @@ def function_identity(function):
                 "keywords": repr(sorted(function.keywords.items()))}
     if not isinstance(function, types.FunctionType | types.MethodType):
         kind = type(function)
-        call = getattr(kind, "__call__", None)
+        call = getattr(kind, "__call__", None)  # noqa: B004 - the method itself, not a test
         return {"object": f"{kind.__module__}.{kind.__qualname__}",
                 "call": function_identity(call) if isinstance(call, types.FunctionType)
                 else repr(call),
@@ -120,7 +120,7 @@ class MemberStore:
         path = self.path(member)
         if not os.path.exists(path):
             return None
-        ds = read_netcdf(path)
+        ds = netcdf_to_dataset(path)
         return ds if ds.attrs.get("member_key") == key else None
 
     def save(self, member, ds):
