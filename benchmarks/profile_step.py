@@ -17,7 +17,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from landlab_sphflow.mapping import observe
+from landlab_sphflow.sph.mapping import observe
 from landlab_sphflow.particles import ELL, H, REMOVED, X, Y
 from landlab_sphflow.rheology import FRICTIONAL
 from landlab_sphflow.sph import evaluation as ev

@@ -10,23 +10,20 @@ from .coupling import (
 )
 from .fields import component_info, write_outputs
 from .inputs import (
-    NODATA,
     check_particle_count,
-    node_kinds,
+    check_scalar_keywords,
+    check_source,
     positive,
     read_erodible_volume,
-    read_particle_spacing,
     read_saturation,
     read_soil_field,
-    read_source_mask,
-    read_source_thickness,
 )
 from .interrupts import deferred_signals
 from .rheology import RHEOLOGIES, Frictional
 from .seeding import lattice_size, seed_lattice
 from .simulation import Simulation
 from .snapshots import SnapshotRecorder
-from .terrain import ACTIVE, WALL, Terrain
+from .terrain import Terrain
 
 _KEYWORDS = (
     "source_mask",
@@ -229,28 +226,15 @@ class SPHRunout(Component):
                 "rheology must be a Frictional, Bingham or Voellmy instance, "
                 f"got {type(rheology).__name__}"
             )
-        density = positive("density", density)
-        fluid_density = positive("fluid_density", fluid_density, allow_zero=True)
-        if fluid_density > density:
-            raise ValueError(
-                f"fluid_density ({fluid_density}) must not exceed density ({density})"
-            )
-        spacing = read_particle_spacing(grid, particle_spacing)
-        self._max_duration = positive("max_duration", max_duration)
-        depth_threshold = positive("depth_threshold", depth_threshold)
-        rest_speed = positive("rest_speed", rest_speed, allow_zero=True)
-        stop_kinetic_fraction = positive("stop_kinetic_fraction", stop_kinetic_fraction,
-                                         allow_zero=True)
-        if stop_kinetic_fraction >= 1.0:
-            raise ValueError(
-                f"stop_kinetic_fraction must be < 1, got {stop_kinetic_fraction!r}"
-            )
-        max_particle_growth = positive("max_particle_growth", max_particle_growth)
-        if max_particle_growth < 1.0:
-            raise ValueError(
-                f"max_particle_growth must be >= 1 (1: no splitting), got "
-                f"{max_particle_growth!r}"
-            )
+        checked = check_scalar_keywords(grid, density, fluid_density, particle_spacing,
+                                        max_duration, depth_threshold, rest_speed,
+                                        stop_kinetic_fraction, max_particle_growth)
+        density, fluid_density = checked["density"], checked["fluid_density"]
+        spacing = checked["particle_spacing"]
+        self._max_duration = checked["max_duration"]
+        depth_threshold, rest_speed = checked["depth_threshold"], checked["rest_speed"]
+        stop_kinetic_fraction = checked["stop_kinetic_fraction"]
+        max_particle_growth = checked["max_particle_growth"]
         self._progress = bool(progress)
         coefficient = positive("entrainment_coefficient", entrainment_coefficient,
                                 allow_zero=True)
@@ -270,25 +254,7 @@ class SPHRunout(Component):
                                  f"got {output_interval!r}")
             output_interval = positive("output_interval", output_interval)
 
-        kind = node_kinds(grid)
-        elevation = np.asarray(grid.at_node["topographic__elevation"], dtype=float)
-        bad = (kind != WALL) & ~(np.isfinite(elevation) & (elevation != NODATA))
-        if bad.any():
-            raise ValueError(
-                f"topographic__elevation is NaN or NODATA ({NODATA:g}) at {bad.sum()} "
-                f"node(s) that are not closed (first: node {np.flatnonzero(bad)[0]}); "
-                "close them, e.g. with grid.set_nodata_nodes_to_closed"
-            )
-        mask = read_source_mask(grid, source_mask)
-        if mask.any() and source_thickness is None:
-            raise ValueError("source_thickness is required when a source_mask is given")
-        thickness = read_source_thickness(grid, source_thickness, mask)
-        off_domain = mask & (kind != ACTIVE)
-        if off_domain.any():
-            raise ValueError(
-                f"source_mask selects {off_domain.sum()} node(s) that are not core nodes "
-                f"(first: node {np.flatnonzero(off_domain)[0]})"
-            )
+        kind, elevation, mask, thickness = check_source(grid, source_mask, source_thickness)
 
         erodible = read_erodible_volume(grid, soil_field, coefficient, thickness, kind,
                                          bool(update_topography))

@@ -276,17 +276,32 @@ def check_run_keywords(grid, source_mask, source_thickness, density, fluid_densi
     >>> check_run_keywords(grid, mask, 1.0, **keywords)["particle_spacing"]
     1.0
     """
+    checked = check_scalar_keywords(grid, density, fluid_density, particle_spacing,
+                                    max_duration, depth_threshold, rest_speed,
+                                    stop_kinetic_fraction, max_particle_growth)
+    _, _, mask, thickness = check_source(grid, source_mask, source_thickness)
+    spacing = checked["particle_spacing"]
+    nodes = np.flatnonzero(mask)
+    check_particle_count(lattice_size(nodes, thickness[nodes], grid.dx, grid.dy,
+                                      grid.shape[1], spacing), spacing, min(grid.dx, grid.dy))
+    return checked
+
+
+def check_scalar_keywords(grid, density, fluid_density, particle_spacing, max_duration,
+                          depth_threshold, rest_speed, stop_kinetic_fraction,
+                          max_particle_growth):
+    """The scalar keywords of :class:`~landlab_sphflow.SPHRunout`, checked; returns them
+    as floats by name (``particle_spacing`` resolved against the grid)."""
     density = positive("density", density)
     fluid_density = positive("fluid_density", fluid_density, allow_zero=True)
     if fluid_density > density:
         raise ValueError(
             f"fluid_density ({fluid_density}) must not exceed density ({density})"
         )
-    spacing = read_particle_spacing(grid, particle_spacing)
     checked = {
         "density": density,
         "fluid_density": fluid_density,
-        "particle_spacing": spacing,
+        "particle_spacing": read_particle_spacing(grid, particle_spacing),
         "max_duration": positive("max_duration", max_duration),
         "depth_threshold": positive("depth_threshold", depth_threshold),
         "rest_speed": positive("rest_speed", rest_speed, allow_zero=True),
@@ -303,6 +318,12 @@ def check_run_keywords(grid, source_mask, source_thickness, density, fluid_densi
             f"max_particle_growth must be >= 1 (1: no splitting), got "
             f"{max_particle_growth!r}"
         )
+    return checked
+
+
+def check_source(grid, source_mask, source_thickness):
+    """The terrain and the source, checked: returns ``(kind, elevation, mask,
+    thickness)``, the node kinds, the elevation, the source mask and its thickness (flat)."""
     kind = node_kinds(grid)
     elevation = np.asarray(grid.at_node["topographic__elevation"], dtype=float)
     bad = (kind != WALL) & ~(np.isfinite(elevation) & (elevation != NODATA))
@@ -322,7 +343,4 @@ def check_run_keywords(grid, source_mask, source_thickness, density, fluid_densi
             f"source_mask selects {off_domain.sum()} node(s) that are not core nodes "
             f"(first: node {np.flatnonzero(off_domain)[0]})"
         )
-    nodes = np.flatnonzero(mask)
-    check_particle_count(lattice_size(nodes, thickness[nodes], grid.dx, grid.dy,
-                                      grid.shape[1], spacing), spacing, min(grid.dx, grid.dy))
-    return checked
+    return kind, elevation, mask, thickness

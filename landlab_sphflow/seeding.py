@@ -6,8 +6,7 @@ points that fall in it, so the seeded volume equals the source volume exactly.
 """
 import numpy as np
 
-SMOOTHING_RATIO = 1.3
-"""Initial smoothing length over particle spacing (about 21 neighbours in the support)."""
+from .sph.kernels import SMOOTHING_RATIO  # noqa: F401 (the seeding's ratio, kept here by name)
 
 
 def seed_lattice(source_nodes, thickness, x0, y0, dx, dy, n_rows, n_cols, spacing,

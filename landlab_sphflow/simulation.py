@@ -22,7 +22,7 @@ from .guards import (
 )
 from .interrupts import check_wall_clock, deferred_signals
 from .ledger import VolumeBalance
-from .mapping import FOOTPRINT_NODES, window_depth_and_speed
+from .sph.mapping import FOOTPRINT_NODES, window_depth_and_speed
 from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ZS, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure

@@ -7,8 +7,6 @@ function counts like one at the top of its module.
 import ast
 from pathlib import Path
 
-import pytest
-
 PACKAGE = "landlab_sphflow"
 ROOT = Path(__file__).resolve().parent.parent / PACKAGE
 
@@ -18,8 +16,6 @@ ENGINE_MAY_IMPORT = (ENGINE, f"{PACKAGE}.particles", f"{PACKAGE}.rheology",
 """What a module of ``sph/`` may import from the package: ``sph/`` itself (its kernels
 included), the particle layout, the basal laws and the terrain."""
 
-KNOWN_ENGINE_VIOLATIONS = {(f"{ENGINE}.integrator", f"{PACKAGE}.mapping")}
-"""``sph/integrator.py`` calls ``mapping.observe`` (the node observers) in its step loop."""
 
 
 def module_name(path):
@@ -130,12 +126,6 @@ def test_nothing_imports_the_console_script():
 
 
 def test_the_engine_imports_only_the_engine_and_its_layout():
-    assert engine_violations(GRAPH) - KNOWN_ENGINE_VIOLATIONS == set()
-
-
-@pytest.mark.xfail(strict=True, reason="sph/integrator.py imports mapping.observe, a module "
-                                       "outside the engine (an engine file: to be moved)")
-def test_the_engine_has_no_known_violation_left():
     assert engine_violations(GRAPH) == set()
 
 

@@ -184,7 +184,7 @@ def check_state(grid, sph, expected_volume):
         assert balance.outflow == 0.0, f"outflow from a walled domain: {balance}"
         assert len(particles["x"]) == sph.n_particles
 
-    # the mapped fields carry the particles' volume (mapping.py: the mapping is volume-conserving)
+    # the mapped fields carry the particles' volume (sph/mapping.py conserves it)
     area = grid.dx * grid.dy
     assert abs(at["runout__flow_depth"].sum() * area - in_domain) <= 1e-9 * scale
     assert abs(at["runout__deposit_thickness"].sum() * area - balance.deposited) <= 1e-9 * scale

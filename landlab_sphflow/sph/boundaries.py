@@ -104,9 +104,8 @@ def make_ghosts(fields, status, n, kind, wall_distance, geometry, reach, source,
     along y) also the ghost mirrored across both. Returns the number of ghosts, which
     occupy columns n, n + 1, ... (the arrays hold three per particle), in particle order:
     the walls are found first, each particle's first ghost slot by a running sum, then the
-    ghosts are written. Serial: it is a small share of a step, and its parallel version
-    took ~2 s longer to compile. Rows AX and
-    AY of the real particles serve as scratch for the wall faces (the rate evaluation that
+    ghosts are written. Serial: it is a small share of a step. Rows AX and AY of the real
+    particles serve as scratch for the wall faces (the rate evaluation that
     follows recomputes them), ``source[:n]`` for the slots. A particle whose node is more
     than ``reach`` plus a cell from every wall (``wall_distance``, chessboard cells) has
     no wall face within reach along its row or column and is not scanned; on a terrain

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..mapping import observe
+from .mapping import observe
 from ..particles import (
     AX, AY, BASAL_WORK, CS, ELL, ENERGY, FLOWING, GN, H, HWREL, MUEFF, P1, PAIR_WORK, REMOVED,
     RESTING, SIGNAL, VOL, VX, VY, X, XOLD, Y, YOLD, ZS, ZX, ZY,

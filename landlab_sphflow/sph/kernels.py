@@ -12,6 +12,8 @@ import numpy as np
 
 from numba import njit
 
+SMOOTHING_RATIO = 1.3
+"""Initial smoothing length over particle spacing (about 21 neighbours in the support)."""
 SUPPORT = 2.0
 _SIGMA = 7.0 / (4.0 * math.pi)
 

@@ -1,10 +1,11 @@
 """The rates of the depth-integrated model, one physical term per function.
 
-Notation follows Pastor et al. (2009) and ``DESIGN.md``: particle I carries a volume V_I
+Notation follows Pastor et al. (2009) and ``docs/physics.md``: particle I carries a volume V_I
 (the paper's fictitious mass m_I, eq. 50), a vertical thickness h_I and a horizontal
 depth-averaged velocity v_I. c_I**2 = 1 / (1 + |grad Z|**2) is the squared cosine of the
 terrain slope and g_n = c**2 (g + v^T H(Z) v) the normal stress per unit vertical thickness
-and density, the curvature part being the centripetal V**2/R term of section 2.
+and density, the curvature part being the centripetal V**2/R term of section 2 (it loads
+the basal friction; the pressure takes the tangent plane's c**2 g, see docs/physics.md).
 
 All pair terms use the symmetrised kernel W_IJ = (W(r, l_I) + W(r, l_J)) / 2, so the sums
 are gathers over neighbours that conserve momentum pairwise. Each pass sums over the

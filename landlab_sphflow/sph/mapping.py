@@ -15,12 +15,11 @@ import math
 import numpy as np
 from numba import njit
 
-from .particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y, ZX, ZY
-from .seeding import SMOOTHING_RATIO
-from .sph.kernels import SUPPORT, kernel_constants, kernel_w_from
-from .sph.rates import surface_speed
-from .sph.simd import magnitude
-from .terrain import WALL
+from ..particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y, ZX, ZY
+from ..terrain import WALL
+from .kernels import SMOOTHING_RATIO, SUPPORT, kernel_constants, kernel_w_from
+from .rates import surface_speed
+from .simd import magnitude
 
 MIN_FOOTPRINT = 0.5
 MAX_FOOTPRINT = 4.0
