@@ -17,6 +17,7 @@ from numba import njit
 
 from ..particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y, ZX, ZY
 from ..terrain import WALL
+from .boundaries import node_of
 from .kernels import SMOOTHING_RATIO, SUPPORT, kernel_constants, kernel_w_from
 from .rates import surface_speed
 from .simd import magnitude
@@ -63,9 +64,9 @@ def covers_one_cell(fields, i, geometry):
 
 @njit(cache=True, inline="always")
 def own_cell_node(fields, i, kind, geometry, value, volume, momentum):
-    """Add all of particle i's volume to the node of its own cell."""
-    col = int(math.floor((fields[X, i] - geometry[0]) / geometry[2] + 0.5))
-    row = int(math.floor((fields[Y, i] - geometry[1]) / geometry[3] + 0.5))
+    """Add all of particle i's volume to the node of its own cell (a live particle is in
+    an active cell, on the grid)."""
+    row, col = node_of(geometry, kind.shape[0], kind.shape[1], fields[X, i], fields[Y, i])
     node = row * kind.shape[1] + col
     volume[node] += fields[VOL, i]
     momentum[node] += fields[VOL, i] * value
