@@ -22,7 +22,7 @@ from landlab_sphflow.hazard import (
     simulate,
 )
 from landlab_sphflow.hazard.members import MEMBER_SCALARS
-from landlab_sphflow.hazard.runner import _open_client, _outcome
+from landlab_sphflow.hazard.cluster import _outcome, open_client
 
 SETTINGS = {"particle_spacing": 2.0, "max_duration": 60.0}
 
@@ -141,7 +141,7 @@ def tries(log_dir):
 def cluster_client():
     """The LocalCluster run_ensemble starts, of 2 workers; a worker's death is blamed on the
     members it held the first time already (they then run again alone)."""
-    client, to_close = _open_client(None, 2, 0)
+    client, to_close = open_client(None, 2, 0)
     yield client
     for item in to_close:
         item.close()
@@ -293,9 +293,9 @@ def test_a_cancelled_member_is_a_failure_not_a_type_error(cluster_client):
 def test_a_cluster_without_workers_fails_the_members_instead_of_waiting(monkeypatch):
     from distributed import Client, LocalCluster
 
-    from landlab_sphflow.hazard import runner
+    from landlab_sphflow.hazard import cluster as hazard_cluster
 
-    monkeypatch.setattr(runner, "NO_WORKERS_PATIENCE", 1.0)
+    monkeypatch.setattr(hazard_cluster, "NO_WORKERS_PATIENCE", 1.0)
     grid, scenarios = plane()
     with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster, \
             Client(cluster) as client:
