@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from landlab_sphflow import cli
+from landlab_sphflow import SPHRunout, cli, demo
 from landlab_sphflow.examples import tuostolo_basin
 from landlab_sphflow.results import dataset_to_grid, netcdf_to_dataset
 
@@ -65,14 +65,14 @@ def test_saturated_runs_further_and_volume_closes(quick_demo):
 def test_netcdf_round_trip(quick_demo):
     output, _ = quick_demo
     ds = netcdf_to_dataset(output / "case9_saturated.nc")
-    grid, mask, thickness = tuostolo_basin(spacing=cli.QUICK_GRID_SPACING)
+    grid, mask, thickness = tuostolo_basin(spacing=demo.QUICK_GRID_SPACING)
     assert ds["topographic__elevation"].dims == ("y", "x")
     assert ds["topographic__elevation"].shape == grid.shape
     np.testing.assert_array_equal(ds["topographic__elevation"].values.ravel(),
                                   grid.at_node["topographic__elevation"])
     np.testing.assert_array_equal(ds["source_mask"].values.ravel().astype(bool), mask)
     np.testing.assert_allclose(ds["x"].values, grid.x_of_node[: grid.shape[1]])
-    for name in cli.SPHRunout._info:
+    for name in SPHRunout._info:
         if name.startswith("runout__"):
             assert name in ds
             assert ds[name].attrs["units"]
