@@ -94,11 +94,9 @@ class ParticleState:
         self.n = n
         self.next_id = n
         """Id the next particle made by a split takes (the seeded ones are 0 .. n - 1)."""
+        # room for the particles splits add (sph.splitting); a page costs memory only once
+        # the engine writes it
         capacity = max(n if capacity is None else int(capacity), n)
-        self.capacity = capacity
-        """Real particles the arrays have room for (splits add some, see
-        :mod:`~landlab_sphflow.sph.splitting`; pages cost memory once the engine writes
-        them)."""
         columns = max(GHOST_FACTOR * capacity, 1)
         self.fields = lazy_zeros((N_FIELDS, columns), np.float64)
         self.status = lazy_zeros(columns, np.int8)  # zero is FLOWING
