@@ -35,7 +35,7 @@ import os
 import sys
 import time
 
-from .analysis import DEPOSIT_THRESHOLD
+from .analysis import DEPOSIT_THRESHOLD, runout_metrics  # noqa: F401 (importable from cli)
 from .config_inputs import ConfigError
 from .demo import DEMO_GRID_SPACING, DEMO_SPACING, QUICK_GRID_SPACING, QUICK_SPACING, demo
 from .guards import SimulationError
