@@ -94,8 +94,7 @@ def stages(sim):
 
     def forces():
         grid, cell_start = shared["cells"]
-        ev.pair_forces(f, s.by_cell, st, n, cell_start, grid, s.reverse_start, s.reverse,
-                       sim.stress, sim.physics[ev.RHO])
+        ev.pair_forces(f, s.by_cell, st, n, cell_start, grid, s.reverse_start, s.reverse)
 
     return [
         ("kick and drift", lambda: eng.kick_and_drift(f, st, n, 0.0, sim.physics,
@@ -113,7 +112,7 @@ def stages(sim):
         ("pair forces", forces),
         ("kick, ell, step, status", lambda: eng.finish_step(f, st, n, 0.0, sim.physics,
                                                             sim.rheo_kind, sim.rheo,
-                                                            sim.stress, sim.law, t.geometry)),
+                                                            sim.law, t.geometry)),
         ("observers", lambda: observe(f, st, n, t.kind, t.geometry, 0.0, 0.05,
                                       sim._scratch_volume, sim._scratch_momentum,
                                       sim._scratch_weights, *peaks)),

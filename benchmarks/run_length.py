@@ -21,7 +21,7 @@ from numba import njit
 from landlab_sphflow.particles import N_FIELDS
 from landlab_sphflow.sph.evaluation import own_forces_run
 from landlab_sphflow.sph.depth import own_depth_run
-from landlab_sphflow.sph.rates import own_velocity_gradient_run
+from landlab_sphflow.sph.viscous import own_gradient_run
 from landlab_sphflow.sph.simd import (
     DEPTH_BLOCK, FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH,
 )
@@ -47,16 +47,15 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
                                      0.5, 0.3, 0.25)
                 acc += h
             elif kind == 1:
-                g = own_velocity_gradient_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
-                                              a_row[a:b], b_row[a:b], b_row[a:b], a_row[a:b],
-                                              0.5, 0.5, 0.1, 0.1, 0.5, 0.3, 0.25)
+                g = own_gradient_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b], a_row[a:b],
+                                     b_row[a:b], a_row[a:b], 0.5, 0.5, 0.1, 0.1, 0.5, 0.3,
+                                     0.25)
                 acc += g[0] + g[3]
             else:
                 px, py, s = own_forces_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
                                            b_row[a:b], b_row[a:b], a_row[a:b], a_row[a:b],
-                                           a_row[a:b], b_row[a:b], a_row[a:b], a_row[a:b],
-                                           a_row[a:b], a_row[a:b], fields, 0, 0.25, None,
-                                           2000.0)
+                                           a_row[a:b], b_row[a:b], a_row[a:b], fields, 0,
+                                           0.25)
                 acc += px + s
     return acc
 

@@ -14,9 +14,11 @@ cause, the time and the node (the engine stops its chunk at the first step past 
 * **time step**: the step may not fall below ``TIME_STEP_FLOOR`` ell0 / v_max (the time
   the fastest possible particle takes to cross a thousandth of a smoothing length): the
   CFL, force and drift limits stay above ~0.1 ell0 / v_max for any particle below the
-  speed bound, so only a viscosity too high for the particle spacing (the viscous limit
-  rho ell**2 / (8 mu_eff)) or a runaway gets there, and the run would need millions of
-  steps per simulated second;
+  speed bound, so only a runaway gets there, and the run would need millions of steps
+  per simulated second;
+* **in-plane viscosity** (checked at the release): the Bingham stress may not need more
+  than ``MAX_STRESS_STAGES`` stages a step (:mod:`~landlab_sphflow.sph.viscous`; their
+  count grows as sqrt(mu / (rho ell**2)) times the step's square root);
 * **clock**: a chunk of steps that leaves the clock where it was (steps below its
   resolution) stops the run.
 """
@@ -25,14 +27,17 @@ import math
 import numpy as np
 from numba import njit
 
-from .particles import AX, AY, GN, H, HWREL, MUEFF, P1, REMOVED, VX, VY, X, XOLD, Y, YOLD
+from .particles import AX, AY, GN, H, HWREL, P1, REMOVED, VX, VY, X, XOLD, Y, YOLD
 from .rheology import FRICTIONAL, static_resistance
 from .sph.evaluation import RHO, RHO_W
 from .sph.integrator import particle_time_step
+from .sph.viscous import explicit_viscous_bound, largest_viscosity, stage_count
 from .sph.rates import pore_pressure_decay
 from .sph.simd import magnitude
 from .terrain import WALL
 
+MAX_STRESS_STAGES = 64
+"""Most stages a step the in-plane stress may need at the release (see the module)."""
 SPEED_BOUND_FACTOR = 10.0
 """The speed bound over sqrt(2 g H) (see the module)."""
 TIME_STEP_FLOOR = 1e-3
@@ -102,13 +107,13 @@ def rest_for(fields, status, n, rheo_kind, rheo, dt):
 
 
 @njit(cache=True)
-def smallest_step(fields, status, n, physics, stress, cell):
+def smallest_step(fields, status, n, physics, cell):
     """Index of the particle whose stable step is the smallest (-1 if none is left)."""
     best = -1
     smallest = np.inf
     for i in range(n):
         if status[i] != REMOVED:
-            dt = particle_time_step(fields, i, physics, stress, cell)
+            dt = particle_time_step(fields, i, physics, cell)
             if not dt >= smallest:
                 best = i
                 smallest = dt
@@ -173,15 +178,10 @@ def time_step_message(sim, when):
     """The error of a time step below its floor, naming the particle that sets it."""
     s = sim.state
     t = sim.terrain
-    i = smallest_step(s.fields, s.status, s.n, sim.physics, sim.stress,
-                      min(t.geometry[2], t.geometry[3]))
+    i = smallest_step(s.fields, s.status, s.n, sim.physics, min(t.geometry[2], t.geometry[3]))
     f = s.fields
-    if sim.stress is not None:
-        detail = (f", effective viscosity {f[MUEFF, i]:.3g} Pa s; a viscosity this high "
-                  "needs a coarser particle_spacing")
-    else:
-        detail = (f"; look at topographic__elevation near that node ({_relief(t)}: an "
-                  "unclosed NODATA value?)")
+    detail = (f"; look at topographic__elevation near that node ({_relief(t)}: an "
+              "unclosed NODATA value?)")
     return (
         f"SPHRunout: the time step fell to {sim._dt:.3g} s {when}, below its floor of "
         f"{sim.time_step_floor:.3g} s = {TIME_STEP_FLOOR:g} ell0 / v_max (ell0 = "
@@ -190,4 +190,27 @@ def time_step_message(sim, when):
         f"particle at {_place(sim, i)}: speed {math.hypot(f[VX, i], f[VY, i]):.3g} m/s, "
         f"acceleration {math.hypot(f[AX, i], f[AY, i]):.3g} m/s**2, depth {f[H, i]:.3g} m"
         f"{detail}"
+    )
+
+
+def stress_stage_message(sim):
+    """The error of an in-plane viscosity too high for the particle spacing, or None.
+
+    At the release, the stages a step of the Bingham stress needs (see
+    :mod:`~landlab_sphflow.sph.viscous`) against ``MAX_STRESS_STAGES``.
+    """
+    if sim.stress is None or sim.state.n == 0:
+        return None
+    s = sim.state
+    rho = sim.physics[RHO]
+    bound = explicit_viscous_bound(s.fields, s.status, s.n, sim.stress, rho)
+    stages = stage_count(sim._dt / bound)
+    if stages <= MAX_STRESS_STAGES:
+        return None
+    return (
+        f"SPHRunout: the Bingham in-plane stress would need {stages} stages per step at the "
+        f"release (at most {MAX_STRESS_STAGES}): effective viscosity up to "
+        f"{largest_viscosity(sim.stress):.3g} Pa s diffuses across a smoothing length in "
+        f"{bound:.3g} s against a step of {sim._dt:.3g} s; a viscosity this high needs a "
+        "coarser particle_spacing (or Bingham(..., in_plane_stress=False))"
     )

@@ -35,7 +35,10 @@ pair forces (pressure, artificial viscosity, Bingham stresses) and by the basal 
 GENERATION = 32
 """Row of the number of times each particle's line was split (see
 :mod:`~landlab_sphflow.sph.splitting`): 0 for a seeded particle."""
-N_FIELDS = 33
+VX_STAGE, VY_STAGE, AX_STRESS, AY_STRESS = 33, 34, 35, 36
+"""Scratch rows of the in-plane stress's sub-steps (:mod:`~landlab_sphflow.sph.viscous`):
+the velocity of the stage before last and the stress divergence."""
+N_FIELDS = 37
 
 (CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CPF, CH, CSXX, CSXY,
  CSYY, CCHANGES) = range(16)

@@ -17,6 +17,7 @@ from .guards import (
     rest_for,
     rest_state,
     speed_bound,
+    stress_stage_message,
     time_step_floor,
     time_step_message,
 )
@@ -149,6 +150,9 @@ class Simulation:
         self.physics[DT_FLOOR] = self.time_step_floor
         if self._dt < self.time_step_floor:
             raise SimulationError(time_step_message(self, "at the release"))
+        message = stress_stage_message(self)
+        if message is not None:
+            raise SimulationError(message)
 
     def _evaluate(self):
         s = self.state
@@ -159,10 +163,10 @@ class Simulation:
             s.fields, s.by_cell, s.status, s.n, s.cell_of, s.order, s.ghost_source,
             s.ghost_mirror, s.pair_count, s.pair_start, s.partners, s.reverse_start,
             s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
-            self.law, self.rheo_kind, self.rheo, self.stress,
+            self.law, self.rheo_kind, self.rheo, self.stress, 0.0,
         )
         dt, _ = finish_step(s.fields, s.status, s.n, 0.0, self.physics, self.rheo_kind,
-                            self.rheo, self.stress, self.law, t.geometry)
+                            self.rheo, self.law, t.geometry)
         return dt
 
     def run(self, t_end, progress=None, max_steps=None, stop_at_rest=True):

@@ -53,14 +53,14 @@ def test_unclosed_float32_nodata_on_the_path_raises():
     assert sph.volume_balance.relative_error < 1e-10
 
 
-def test_time_step_below_its_floor_is_refused_at_the_release():
-    """A viscosity so high that the viscous step limit makes a run of 1e9 steps a second."""
+def test_a_viscosity_too_high_for_the_spacing_is_refused_at_the_release():
+    """A viscosity so high that the in-plane stress would need ~1000 stages a step."""
     grid, source = plane()
-    with pytest.raises(SimulationError, match="below its floor") as info:
+    with pytest.raises(SimulationError, match="stages per step at the release") as info:
         SPHRunout(grid, source_mask=source, source_thickness=2.0, particle_spacing=1.0,
                   rheology=Bingham(yield_stress=100.0, viscosity=1e9))
     message = str(info.value)
-    for words in ("effective viscosity", "coarser particle_spacing", "at node"):
+    for words in ("effective viscosity", "coarser particle_spacing", "in_plane_stress=False"):
         assert words in message
     assert not outputs(grid)  # raised before any field was made
 

@@ -123,7 +123,7 @@ def test_partner_lists_with_mirror_ghosts_match_brute_force():
     s.partners, s.reverse = evaluate_rates(
         f, s.by_cell, s.status, n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
         s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind, t.wall_distance,
-        t.surfaces, t.geometry, sim.physics, sim.law, sim.rheo_kind, sim.rheo, sim.stress)
+        t.surfaces, t.geometry, sim.physics, sim.law, sim.rheo_kind, sim.rheo, sim.stress, 0.0)
     assert (s.reverse[:s.reverse_start[n]] >= n).any(), "no ghost in a reverse list"
     live = s.status[:n_total] != REMOVED
     x, y, ell, vol = f[X, :n_total], f[Y, :n_total], f[ELL, :n_total], f[VOL, :n_total]

@@ -74,8 +74,7 @@ def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
     copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
     f[AX, :n] = 0.0
     f[AY, :n] = 0.0
-    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse,
-                None, 2000.0)
+    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse)
     ax, ay, signal = brute_force(f, n)
     scale = np.abs(np.concatenate([ax, ay])).max()
     np.testing.assert_allclose(f[AX, :n], ax, rtol=1e-10, atol=1e-12 * scale)

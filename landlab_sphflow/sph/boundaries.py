@@ -12,7 +12,7 @@ import math
 from numba import njit
 
 from ..particles import (
-    AX, AY, ELL, ENERGY, REMOVED, VOL, VX, VY, X, XOLD, Y, YOLD, ZX, ZY,
+    AX, AY, ELL, ENERGY, REMOVED, SXY, VOL, VX, VY, X, XOLD, Y, YOLD, ZX, ZY,
 )
 from ..terrain import HAS_WALLS, OPEN, WALL
 from .rates import kinetic_energy
@@ -87,13 +87,36 @@ def _image(position, face, gap):
 def _add_ghost(fields, status, source, mirror, slot, i, x, y, flags):
     fields[X, slot] = x
     fields[Y, slot] = y
-    fields[VX, slot] = -fields[VX, i] if flags & MIRROR_X else fields[VX, i]
-    fields[VY, slot] = -fields[VY, i] if flags & MIRROR_Y else fields[VY, i]
+    fields[VX, slot] = mirror_sign(VX, flags) * fields[VX, i]
+    fields[VY, slot] = mirror_sign(VY, flags) * fields[VY, i]
     fields[VOL, slot] = fields[VOL, i]
     fields[ELL, slot] = fields[ELL, i]
     status[slot] = 0
     source[slot] = i
     mirror[slot] = flags
+
+
+@njit(cache=True, inline="always")
+def mirror_sign(row, flags):
+    """-1 where a mirror reverses the field ``row`` of a ghost, else 1: the velocity
+    component across the wall, the shear stress across one wall (not at a corner)."""
+    if row == VX and flags & MIRROR_X:
+        return -1.0
+    if row == VY and flags & MIRROR_Y:
+        return -1.0
+    if row == SXY and (flags == MIRROR_X or flags == MIRROR_Y):
+        return -1.0
+    return 1.0
+
+
+@njit(cache=True)
+def sync_ghosts(fields, n, n_total, source, mirror, rows):
+    """Copy the listed rows to each ghost in columns ``[n, n_total)`` from its source
+    particle, mirrored (:func:`mirror_sign`)."""
+    for g in range(n, n_total):
+        i = source[g]
+        for r in rows:
+            fields[r, g] = mirror_sign(r, mirror[g]) * fields[r, i]
 
 
 @njit(cache=True)

@@ -1,9 +1,10 @@
 """Rate evaluation: everything the model's equations give at the current positions.
 
 Mirror ghosts at walls, the pair search with the SPH depth (form after eq. 50), the terrain
-terms (normal gravity, slope gravity, the pore-pressure cap), the Bingham in-plane stresses
-(eq. 22) and the pair forces (pressure, artificial viscosity, stress; forms after eq. 50).
-:func:`evaluate_rates` runs them in order; the integrator calls it once a step. Also defines
+terms (normal gravity, slope gravity, the pore-pressure cap) and the pair forces (pressure,
+artificial viscosity; forms after eq. 50), then the Bingham in-plane stress (eq. 22) over
+the step (:mod:`.viscous`). :func:`evaluate_rates` runs them in order; the integrator
+calls it once a step. Also defines
 the layout of the ``physics`` and ``law`` parameter arrays the engine passes around.
 """
 import math
@@ -12,13 +13,12 @@ import numpy as np
 from numba import njit, prange
 
 from ..particles import (
-    AX, AY, CCHANGES, CCS, CELL, CGNORM, CH, CINVS, CPF, CS, CSXX, CSXY, CSYY, CVOL, CVX,
-    CVY, CX, CY, DUDX, DUDY, DVDX, DVDY, ELL, GN, H, HWREL, MUEFF, P1, PF, REMOVED, SIGNAL,
-    SXX, SXY, SYY, VOL, VX, VY, X, Y, ZS, ZX, ZY,
+    AX, AY, CCHANGES, CCS, CELL, CGNORM, CH, CINVS, CPF, CS, CVOL, CVX, CVY, CX, CY, ELL, GN,
+    H, HWREL, P1, PF, REMOVED, SIGNAL, VOL, VX, VY, X, Y, ZS, ZX, ZY,
 )
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
-from .boundaries import MIRROR_X, MIRROR_Y, make_ghosts
+from .boundaries import make_ghosts, sync_ghosts
 from .kernels import SUPPORT, kernel_constants, kernel_w
 from .neighbours import (
     bin_particles, copy_rows_by_cell, count_length_changes, partner_capacity,
@@ -26,14 +26,14 @@ from .neighbours import (
 )
 from .depth import depth_and_partners, relist_outgrown, reverse_depth
 from .rates import (
-    artificial_viscosity_pair, bingham_depth_averaged_stress, normal_gravity,
-    pore_pressure_limit, pressure_coefficient, pressure_pair, separation, signal_speed,
-    slope_gravity, stress_pair, symmetric_gradient_factor, velocity_gradient,
+    artificial_viscosity_pair, normal_gravity, pore_pressure_limit, pressure_coefficient,
+    pressure_pair, separation, signal_speed, slope_gravity, symmetric_gradient_factor,
     viscosity_denominator, wave_speed,
 )
 from .simd import (
     FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, SIGNAL_TICK, signal_ticks, whole_blocks,
 )
+from .viscous import stress_update
 
 # physics: array of scalars passed to the engine (SPEED_LIMIT, DT_FLOOR: the driver's
 # limits, see landlab_sphflow.guards; HEAD: g times the top of the released mass, the
@@ -53,10 +53,6 @@ FLOW_ROWS = np.array([VX, VY, CS, PF, H])
 FLOW_ROWS_BY_CELL = np.array([CVX, CVY, CCS, CPF, CH])
 GHOST_FLOW_ROWS = np.array([H, PF, CS])
 """Rows a ghost copies from its source once the depths and terrain terms are known."""
-STRESS_ROWS = np.array([SXX, SXY, SYY])
-STRESS_ROWS_BY_CELL = np.array([CSXX, CSXY, CSYY])
-BINGHAM_RATE_FLOOR_FACTOR = 1.0
-"""The yield part of the Bingham in-plane viscosity is capped at this many times mu."""
 
 
 @njit(cache=True, inline="always")
@@ -99,43 +95,13 @@ def reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surface
         terrain_terms(fields, i, surfaces, geometry, physics, rheo_kind)
 
 
-@njit(cache=True, parallel=True)
-def bingham_stresses(fields, status, n, rheo):
-    """Depth-averaged Bingham stress of each real particle from its velocity gradient."""
-    floor = rheo[0] / (2.0 * BINGHAM_RATE_FLOOR_FACTOR * max(rheo[1], 1e-12))
-    for i in prange(n):
-        if status[i] == REMOVED:
-            continue
-        sxx, sxy, syy, mu_eff = bingham_depth_averaged_stress(
-            fields[DUDX, i], fields[DUDY, i], fields[DVDX, i], fields[DVDY, i],
-            rheo[0], rheo[1], max(floor, 1e-12),
-        )
-        fields[SXX, i] = sxx
-        fields[SXY, i] = sxy
-        fields[SYY, i] = syy
-        fields[MUEFF, i] = mu_eff
-
-
-@njit(cache=True)
-def sync_ghosts(fields, n, n_total, source, mirror, rows):
-    """Copy the listed rows from each ghost's source; shear stress flips per mirror axis."""
-    for g in range(n, n_total):
-        i = source[g]
-        for r in rows:
-            value = fields[r, i]
-            if r == SXY and (mirror[g] == MIRROR_X or mirror[g] == MIRROR_Y):
-                value = -value
-            fields[r, g] = value
-
-
 @njit(cache=True, inline="always")
 def pair_acceleration(dx, dy, r2, kernel_i, kernel_j, ell_i, ell_j, dvx, dvy, c_i, c_j,
-                      p_i, p_j, h_i, h_j, v_j, s_i, s_j, stress, rho):
-    """Acceleration of I from its pair with J (pressure, viscosity, stress) and their signal
-    speed. ``dx, dy, dvx, dvy``: x_IJ and v_IJ; ``kernel_i, kernel_j``: each particle's
-    reciprocal support and gradient factor (see
-    :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``p``: p/h**2; ``s_i, s_j``: the
-    stresses (sxx, sxy, syy), used only if ``stress`` is not None. Branch-free."""
+                      p_i, p_j, h_i, h_j, v_j):
+    """Acceleration of I from its pair with J (pressure, artificial viscosity) and their
+    signal speed. ``dx, dy, dvx, dvy``: x_IJ and v_IJ; ``kernel_i, kernel_j``: each
+    particle's reciprocal support and gradient factor (see
+    :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``p``: p/h**2. Branch-free."""
     ell = 0.5 * (ell_i + ell_j)
     # a coincident pair (the self pair) adds exactly nothing (vr = 0, x_IJ = 0), but the
     # products with 1/r below must stay finite: r is floored at a fraction of the kernel
@@ -148,21 +114,13 @@ def pair_acceleration(dx, dy, r2, kernel_i, kernel_j, ell_i, ell_j, dvx, dvy, c_
     inv_both = 1.0 / (denominator * r)  # one division for the viscosity and the signal speed
     along_gradient = (pressure_pair(p_i, p_j, v_j)
                       + artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), r * inv_both, v_j))
-    dwx = g * dx
-    dwy = g * dy
-    ax = along_gradient * dwx
-    ay = along_gradient * dwy
-    if stress is not None:
-        sx, sy = stress_pair(s_i[0], s_i[1], s_i[2], s_j[0], s_j[1], s_j[2], h_i, h_j, v_j,
-                             rho, dwx, dwy)
-        ax += sx
-        ay += sy
-    return ax, ay, signal_speed(c_i, c_j, vr, denominator * inv_both)
+    return (along_gradient * g * dx, along_gradient * g * dy,
+            signal_speed(c_i, c_j, vr, denominator * inv_both))
 
 
 @njit(cache=True, inline="always")
-def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, sxx, sxy,
-                   syy, fields, i, reach2, stress, rho):
+def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, fields, i,
+                   reach2):
     """Pair accelerations of particle i and its largest signal speed (in ticks, see
     :func:`~landlab_sphflow.sph.simd.signal_ticks`) over one run of cell-ordered candidates
     within its support (branch-free, so in SIMD lanes).
@@ -182,7 +140,6 @@ def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, 
     c_i = fields[CS, i]
     p_i = fields[PF, i]
     h_i = fields[H, i]
-    s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
     ax = 0.0
     ay = 0.0
     signal = 0
@@ -196,8 +153,7 @@ def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, 
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         px, py, pair_signal = pair_acceleration(
             dx, dy, r2, (inv_support_i, gradient_norm_i), kernel_k, ell_i, ell_k,
-            vx_i - vx[k], vy_i - vy[k], c_i, c[k], p_i, p[k], h_i, h[k], vol[k], s_i,
-            (sxx[k], sxy[k], syy[k]), stress, rho)
+            vx_i - vx[k], vy_i - vy[k], c_i, c[k], p_i, p[k], h_i, h[k], vol[k])
         inside = 1.0 if r2 < reach2 else 0.0  # a factor: a select would need nsz to vectorise
         ax += inside * px
         ay += inside * py
@@ -207,9 +163,8 @@ def own_forces_run(x, y, vx, vy, ell, inv_support, gradient_norm, c, p, h, vol, 
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
-def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, stress,
-                rho):
-    """Add the pair terms (pressure, artificial viscosity, stress) to the accelerations.
+def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse):
+    """Add the pair terms (pressure, artificial viscosity) to the accelerations.
 
     Partners: the own support, row by row of cells over the cell-ordered copy, then the
     reverse list (see :mod:`~landlab_sphflow.sph.neighbours`). Also records each
@@ -221,7 +176,6 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
                               by_cell[CELL])
     cinvs, cgnorm, changes = by_cell[CINVS], by_cell[CGNORM], by_cell[CCHANGES]
     ccs, cpf, ch, cvol = by_cell[CCS], by_cell[CPF], by_cell[CH], by_cell[CVOL]
-    csxx, csxy, csyy = by_cell[CSXX], by_cell[CSXY], by_cell[CSYY]
     for i in prange(n):
         if status[i] == REMOVED:
             continue
@@ -240,19 +194,16 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             if shares_smoothing_length(cell, changes, a, b, fields[ELL, i]):
                 px, py, run_signal = own_forces_run(
                     cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], None, None, None,
-                    ccs[lo:hi], cpf[lo:hi], ch[lo:hi], cvol[lo:hi], csxx[lo:hi], csxy[lo:hi],
-                    csyy[lo:hi], fields, i, reach * reach, stress, rho)
+                    ccs[lo:hi], cpf[lo:hi], ch[lo:hi], cvol[lo:hi], fields, i, reach * reach)
             else:
                 px, py, run_signal = own_forces_run(
                     cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cell[lo:hi], cinvs[lo:hi],
-                    cgnorm[lo:hi], ccs[lo:hi], cpf[lo:hi], ch[lo:hi], cvol[lo:hi],
-                    csxx[lo:hi], csxy[lo:hi], csyy[lo:hi], fields, i, reach * reach, stress,
-                    rho)
+                    cgnorm[lo:hi], ccs[lo:hi], cpf[lo:hi], ch[lo:hi], cvol[lo:hi], fields, i,
+                    reach * reach)
             ax += px
             ay += py
             signal = max(signal, run_signal)
         inv_support_i, _, gradient_norm_i = kernel_constants(fields[ELL, i])
-        s_i = (fields[SXX, i], fields[SXY, i], fields[SYY, i])
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
             dx, dy, r2 = separation(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j])
@@ -262,8 +213,7 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
                 fields[ELL, i], fields[ELL, j],
                 fields[VX, i] - fields[VX, j], fields[VY, i] - fields[VY, j],
                 fields[CS, i], fields[CS, j], fields[PF, i], fields[PF, j], fields[H, i],
-                fields[H, j], fields[VOL, j], s_i, (fields[SXX, j], fields[SXY, j],
-                                                    fields[SYY, j]), stress, rho)
+                fields[H, j], fields[VOL, j])
             ax += px
             ay += py
             signal = max(signal, signal_ticks(pair_signal))
@@ -313,13 +263,16 @@ def find_pairs_and_depth(fields, by_cell, status, n, n_total, cell_of, order, so
 @njit(cache=True)
 def evaluate_rates(fields, by_cell, status, n, cell_of, order, source, mirror, count, start,
                    partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry,
-                   physics, law, rheo_kind, rheo, stress):
-    """All rates at the current positions (accelerations, depths, stresses, signal speeds).
+                   physics, law, rheo_kind, rheo, stress, stress_dt):
+    """All rates at the current positions (accelerations, depths, signal speeds), then the
+    in-plane stress's change of the velocities over ``stress_dt``.
 
     ``stress`` is the rheology's parameters if it has an in-plane stress (Bingham with eq.
     22), else None: numba then compiles no stress pass at all (branches on None are pruned
-    at compile time), which keeps the first compilation of a frictional run short.
-    Returns the ``partners`` and ``reverse`` arrays (see :func:`find_pairs_and_depth`).
+    at compile time), which keeps the first compilation of a frictional run short. The
+    stress acts through :func:`~landlab_sphflow.sph.viscous.stress_update` (none at
+    ``stress_dt = 0``, the set-up). Returns the ``partners`` and ``reverse`` arrays (see
+    :func:`find_pairs_and_depth`).
     """
     ell_max = 0.0
     for i in range(n):
@@ -338,11 +291,9 @@ def evaluate_rates(fields, by_cell, status, n, cell_of, order, source, mirror, c
     sync_ghosts(fields, n, n_total, source, mirror, GHOST_FLOW_ROWS)
     binned = cell_start[-1]
     copy_rows_by_cell(fields, order, binned, by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
-    if stress is not None:
-        velocity_gradient(n, fields, by_cell, status, cell_start, grid, reverse_start, reverse)
-        bingham_stresses(fields, status, n, stress)
-        sync_ghosts(fields, n, n_total, source, mirror, STRESS_ROWS)
-        copy_rows_by_cell(fields, order, binned, by_cell, STRESS_ROWS, STRESS_ROWS_BY_CELL)
-    pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, stress,
-                physics[RHO])
+    pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse)
+    if stress is not None and stress_dt > 0.0:
+        stress_update(fields, by_cell, status, n, n_total, (source, mirror),
+                      (order, cell_start, grid), (reverse_start, reverse), stress,
+                      physics[RHO], stress_dt)
     return partners, reverse

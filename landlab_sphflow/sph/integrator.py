@@ -20,7 +20,7 @@ from numba import njit, prange
 
 from .mapping import observe
 from ..particles import (
-    AX, AY, BASAL_WORK, CS, ELL, ENERGY, FLOWING, GN, H, HWREL, MUEFF, P1, PAIR_WORK, REMOVED,
+    AX, AY, BASAL_WORK, CS, ELL, ENERGY, FLOWING, GN, H, HWREL, P1, PAIR_WORK, REMOVED,
     RESTING, SIGNAL, VOL, VX, VY, X, XOLD, Y, YOLD, ZS, ZX, ZY,
 )
 from ..rheology import FRICTIONAL, resisted_speed
@@ -56,14 +56,14 @@ def smoothing_length(fields, i, law):
 
 
 @njit(cache=True, inline="always")
-def particle_time_step(fields, i, physics, stress, cell):
+def particle_time_step(fields, i, physics, cell):
     """Largest stable step for particle i: CFL on its signal speed, force and drift limits.
 
     CFL: dt <= C ell / (v_sig / 2), v_sig the largest pair signal speed (at rest 2 c, so
     C ell / c). Force: dt <= sqrt(ell / |a|) / 4. Drift: the particle moves at most
     ``MAX_CELLS_PER_STEP`` grid cells, so it never skips a cell (walls are one cell thick)
-    and it samples the terrain at every cell it crosses. Viscous (Bingham in-plane
-    stress): dt <= rho ell**2 / (8 mu_eff).
+    and it samples the terrain at every cell it crosses. The Bingham in-plane stress sets
+    no limit: it takes its own stages over the step (:mod:`.viscous`).
     """
     ell = fields[ELL, i]
     signal = max(fields[SIGNAL, i], 2.0 * fields[CS, i]) + 1e-12
@@ -79,13 +79,11 @@ def particle_time_step(fields, i, physics, stress, cell):
         dt = min(dt, 2.0 * reach / (math.sqrt(speed * speed + 2.0 * accel * reach) + speed))
     elif speed > 0.0:
         dt = min(dt, reach / speed)
-    if stress is not None:
-        dt = min(dt, 0.125 * ell * ell * physics[RHO] / fields[MUEFF, i])
     return dt
 
 
 @njit(cache=True, parallel=True)
-def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, stress, law, geometry):
+def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, law, geometry):
     """Second half kick, the energy-consistent speed, new smoothing lengths, the next stable
     step and the particles' status, in one pass.
 
@@ -109,7 +107,7 @@ def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, stress, la
                                      + kinetic_energy(fields[VX, i], fields[VY, i],
                                                       fields[ZX, i], fields[ZY, i]))
             fields[ELL, i] = smoothing_length(fields, i, law)
-            dt = min(dt, particle_time_step(fields, i, physics, stress, cell))
+            dt = min(dt, particle_time_step(fields, i, physics, cell))
             speed = magnitude(fields[VX, i], fields[VY, i])
             if half_dt > 0.0:
                 status[i] = particle_status(speed)
@@ -275,9 +273,9 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
         partners, reverse = evaluate_rates(
             fields, by_cell, status, n, cell_of, order, source, mirror, count, start,
             partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics,
-            law, rheo_kind, rheo, stress)
+            law, rheo_kind, rheo, stress, step)
         dt, fastest = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo,
-                                  stress, law, geometry)
+                                  law, geometry)
         t += step
         steps += 1
         observe(fields, status, n, kind, geometry, t, physics[THRESHOLD], acc_volume,
@@ -297,5 +295,5 @@ def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, s
         n, next_id = split_particles(fields, status, n, kind, surfaces, geometry, law,
                                      physics, next_id)
         for d in range(n_before, n):  # a family shares its step: the daughters' is smaller
-            dt = min(dt, particle_time_step(fields, d, physics, stress, cell))
+            dt = min(dt, particle_time_step(fields, d, physics, cell))
     return t, dt, steps, outflow, at_rest, partners, reverse, n, next_id

@@ -11,20 +11,15 @@ All pair terms use the symmetrised kernel W_IJ = (W(r, l_I) + W(r, l_J)) / 2, so
 are gathers over neighbours that conserve momentum pairwise. Each pass sums over the
 particle's own support, row by row of cells, in branch-free loops over contiguous runs of
 a cell-ordered copy of the fields (SIMD, see :mod:`.simd`), then over its reverse list:
-the partners whose support alone reaches it (see :mod:`.neighbours`). The depth pass,
-which also lists those partners, is in :mod:`.depth`.
+the partners whose support alone reaches it (see :mod:`.neighbours`). The passes are in
+:mod:`.depth` (the depth, which also lists those partners), :mod:`.evaluation` (the pair
+forces) and :mod:`.viscous` (the in-plane stress).
 """
 import math
 
-from numba import njit, prange
+from numba import njit
 
-from ..particles import (
-    CGNORM, CH, CINVS, CVOL, CVX, CVY, CX, CY, DUDX, DUDY, DVDX, DVDY, ELL, H,
-    REMOVED, VOL, VX, VY, X, Y,
-)
-from .kernels import SUPPORT, kernel_constants, kernel_gradient_from, kernel_w_from
-from .neighbours import search_window
-from .simd import DEPTH_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, whole_blocks
+from .kernels import kernel_gradient_from, kernel_w_from
 
 ARTIFICIAL_VISCOSITY = 0.5
 """Monaghan's alpha for the artificial viscosity (dimensionless)."""
@@ -171,93 +166,6 @@ def symmetric_gradient_factor(r, inv_support_i, gradient_norm_i, inv_support_j,
     particles' kernel constants."""
     return 0.5 * (kernel_gradient_from(r, inv_support_i, gradient_norm_i)
                   + kernel_gradient_from(r, inv_support_j, gradient_norm_j))
-
-
-@njit(cache=True, inline="always")
-def velocity_gradient_pair(dx, dy, r, inv_support_i, gradient_norm_i, inv_support_j,
-                           gradient_norm_j, du, dv, volume_j, h_j):
-    """Contribution of J to grad v_I: (V_J/h_J)(v_J - v_I) (x) grad W_IJ, as (du/dx, du/dy,
-    dv/dx, dv/dy); ``du, dv`` = v_J - v_I."""
-    s = volume_j / h_j * symmetric_gradient_factor(r, inv_support_i, gradient_norm_i,
-                                                   inv_support_j, gradient_norm_j)
-    gx = s * dx
-    gy = s * dy
-    return du * gx, du * gy, dv * gx, dv * gy
-
-
-@njit(cache=True, inline="always")
-def own_velocity_gradient_run(x, y, vx, vy, volume, h, inv_support, gradient_norm, x_i, y_i,
-                              vx_i, vy_i, inv_support_i, gradient_norm_i, reach2):
-    """grad v_I summed over one run of cell-ordered candidates within the support of I."""
-    a = 0.0
-    b = 0.0
-    e = 0.0
-    f = 0.0
-    for k in range(len(x)):
-        dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
-        ga, gb, ge, gf = velocity_gradient_pair(
-            dx, dy, math.sqrt(r2), inv_support_i, gradient_norm_i, inv_support[k],
-            gradient_norm[k], vx[k] - vx_i, vy[k] - vy_i, volume[k], h[k])
-        inside = r2 < reach2
-        a += ga if inside else 0.0
-        b += gb if inside else 0.0
-        e += ge if inside else 0.0
-        f += gf if inside else 0.0
-    return a, b, e, f
-
-
-@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
-def velocity_gradient(n_real, fields, by_cell, status, cell_start, grid, reverse_start,
-                      reverse):
-    """SPH velocity gradient, grad v_I = sum_J (V_J/h_J)(v_J - v_I) (x) grad W_IJ (eq. 24):
-    the own support over the cell-ordered copy, then the reverse list."""
-    grid_cols = int(grid[3])
-    cx, cy, cvx, cvy, cvol, ch = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
-                                  by_cell[CVOL], by_cell[CH])
-    cinvs, cgnorm = by_cell[CINVS], by_cell[CGNORM]
-    for i in prange(n_real):
-        if status[i] == REMOVED:
-            continue
-        x_i = fields[X, i]
-        y_i = fields[Y, i]
-        vx_i = fields[VX, i]
-        vy_i = fields[VY, i]
-        inv_support_i, _, gradient_norm_i = kernel_constants(fields[ELL, i])
-        reach = SUPPORT * fields[ELL, i]
-        row_lo, row_hi, col_lo, col_hi = search_window(x_i, y_i, reach, grid)
-        a = 0.0
-        b = 0.0
-        e = 0.0
-        f = 0.0
-        for row in range(row_lo, row_hi + 1):
-            first = row * grid_cols
-            lo, hi = whole_blocks(cell_start[first + col_lo], cell_start[first + col_hi + 1],
-                                  cell_start[first], cell_start[first + grid_cols],
-                                  DEPTH_BLOCK)
-            ga, gb, ge, gf = own_velocity_gradient_run(
-                cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cvol[lo:hi], ch[lo:hi],
-                cinvs[lo:hi], cgnorm[lo:hi], x_i, y_i, vx_i, vy_i, inv_support_i,
-                gradient_norm_i, reach * reach)
-            a += ga
-            b += gb
-            e += ge
-            f += gf
-        for k in range(reverse_start[i], reverse_start[i + 1]):
-            j = reverse[k]
-            dx, dy, r2 = separation(x_i, y_i, fields[X, j], fields[Y, j])
-            inv_support_j, _, gradient_norm_j = kernel_constants(fields[ELL, j])
-            ga, gb, ge, gf = velocity_gradient_pair(
-                dx, dy, math.sqrt(r2), inv_support_i, gradient_norm_i, inv_support_j,
-                gradient_norm_j, fields[VX, j] - vx_i, fields[VY, j] - vy_i, fields[VOL, j],
-                fields[H, j])
-            a += ga
-            b += gb
-            e += ge
-            f += gf
-        fields[DUDX, i] = a
-        fields[DUDY, i] = b
-        fields[DVDX, i] = e
-        fields[DVDY, i] = f
 
 
 @njit(cache=True, inline="always")
