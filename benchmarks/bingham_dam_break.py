@@ -2,6 +2,8 @@
 
     python benchmarks/bingham_dam_break.py [stop_kinetic_fraction [max_duration]]
 
+(the component's defaults: Bingham's stop_kinetic_fraction, 0, and 300 s)
+
 rho 1000 kg/m3, tau_y 10 kPa, mu 3000 Pa s; a 10 m deep reservoir 20 m long against a wall
 in a 2 m wide channel on a 0.25 m grid, run as a whole event with the component's stopping
 criteria. Prints when and how the event ended, the steps per simulated second, its wall
@@ -25,5 +27,5 @@ def main(stop_kinetic_fraction, max_duration):
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 0.01,
-         float(sys.argv[2]) if len(sys.argv) > 2 else 120.0)
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else None,
+         float(sys.argv[2]) if len(sys.argv) > 2 else 300.0)

@@ -102,7 +102,7 @@ RUN_OPTIONS = {
     "--stop-kinetic-fraction": ("run", "stop_kinetic_fraction", {
         "type": float, "metavar": "F", "help": "the event also ends once the kinetic energy "
                                                "has fallen to F times its peak (default "
-                                               "0.01; 0: off)"}),
+                                               "0.01, Bingham 0; 0: off)"}),
     "--max-particle-growth": ("run", "max_particle_growth", {
         "type": float, "metavar": "G", "help": "particles split where the flow thins, up "
                                                "to G times those seeded (default 1: "

@@ -89,13 +89,14 @@ class SPHRunout(Component):
         then put at rest. Masses below their yield state stop exactly (speed 0) without
         it; it ends the slow creep of deposits near their critical state (a Bingham slump
         approaches eq. 52's profile only asymptotically).
-    stop_kinetic_fraction : float, optional
+    stop_kinetic_fraction : float or None, optional
         A whole-event run also ends once the kinetic energy of the mass (along the surface)
         has fallen to this fraction of its peak over the event (AvaFrame's kinetic-energy
         stopping criterion; 0 turns it off). It ends events whose last stragglers keep
         sliding on slopes steeper than their friction angle; the mass is then put at rest
-        where it is. It can also freeze a mass that still creeps towards its yield state
-        (a Bingham slump): set 0 where that state matters.
+        where it is. ``None``: the rheology's ``kinetic_stop_fraction``, 0.01 for
+        Frictional and Voellmy, 0 for Bingham (a slump creeps towards its yield state
+        with far less than 1 % of its peak kinetic energy, and ends at ``rest_speed``).
     max_particle_growth : float, optional
         Where the flow thins, particles split to keep its resolution (a dam-break tip, a
         spreading sheet; :mod:`~landlab_sphflow.sph.splitting`), until the run holds this
@@ -199,7 +200,7 @@ class SPHRunout(Component):
         max_duration=600.0,
         depth_threshold=0.05,
         rest_speed=1e-3,
-        stop_kinetic_fraction=0.01,
+        stop_kinetic_fraction=None,
         max_particle_growth=1.0,
         progress=False,
         entrainment_coefficient=0.0,
@@ -234,6 +235,8 @@ class SPHRunout(Component):
         self._max_duration = checked["max_duration"]
         depth_threshold, rest_speed = checked["depth_threshold"], checked["rest_speed"]
         stop_kinetic_fraction = checked["stop_kinetic_fraction"]
+        if stop_kinetic_fraction is None:
+            stop_kinetic_fraction = rheology.kinetic_stop_fraction
         max_particle_growth = checked["max_particle_growth"]
         self._progress = bool(progress)
         coefficient = positive("entrainment_coefficient", entrainment_coefficient,

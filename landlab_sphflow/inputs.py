@@ -305,11 +305,12 @@ def check_scalar_keywords(grid, density, fluid_density, particle_spacing, max_du
         "max_duration": positive("max_duration", max_duration),
         "depth_threshold": positive("depth_threshold", depth_threshold),
         "rest_speed": positive("rest_speed", rest_speed, allow_zero=True),
-        "stop_kinetic_fraction": positive("stop_kinetic_fraction", stop_kinetic_fraction,
-                                          allow_zero=True),
+        "stop_kinetic_fraction": (None if stop_kinetic_fraction is None else
+                                  positive("stop_kinetic_fraction", stop_kinetic_fraction,
+                                           allow_zero=True)),
         "max_particle_growth": positive("max_particle_growth", max_particle_growth),
     }
-    if checked["stop_kinetic_fraction"] >= 1.0:
+    if checked["stop_kinetic_fraction"] is not None and checked["stop_kinetic_fraction"] >= 1.0:
         raise ValueError(
             f"stop_kinetic_fraction must be < 1, got {stop_kinetic_fraction!r}"
         )

@@ -70,6 +70,9 @@ class Frictional:
     ValueError: tan_phi must be a number, got '0.3'
     """
 
+    kinetic_stop_fraction = 0.01
+    """SPHRunout's default ``stop_kinetic_fraction`` for this law (AvaFrame's criterion)."""
+
     tan_phi: float
     tan_delta: float | None = None
     pw_rel: float = 0.0
@@ -126,6 +129,12 @@ class Bingham:
     ValueError: viscosity must be >= 0.0, got -1.0
     """
 
+    kinetic_stop_fraction = 0.0
+    """SPHRunout's default ``stop_kinetic_fraction`` for this law: none. A slump creeps
+    towards its yield state with far less than 1 % of its peak kinetic energy (the
+    paper's dam break has 1 % of it at 4.6 s, and moves 1.1 m more); it ends at
+    ``rest_speed``."""
+
     yield_stress: float
     viscosity: float
     closure: str = "cubic"
@@ -173,6 +182,9 @@ class Voellmy:
     ...
     ValueError: xi must be > 0.0, got 0.0
     """
+
+    kinetic_stop_fraction = 0.01
+    """SPHRunout's default ``stop_kinetic_fraction`` for this law (AvaFrame's criterion)."""
 
     mu: float
     xi: float

@@ -64,7 +64,8 @@ density = 2000.0             # kg/m3
 fluid_density = 1000.0       # kg/m3
 depth_threshold = 0.05       # m: flow deeper than this reaches a node (arrival, peaks)
 rest_speed = 0.001           # m/s: the event ends once no particle is faster
-stop_kinetic_fraction = 0.01 # ... or once the kinetic energy is this fraction of its peak
+# stop_kinetic_fraction = 0.01  # ... or once the kinetic energy is this fraction of its
+#                              # peak (default 0.01; Bingham: 0, off)
 max_particle_growth = 1.0    # > 1: thinning flow splits particles, up to this many times as seeded
 entrainment_coefficient = 0.0   # 1/m; > 0 needs [soil] depth
 update_topography = false    # take source and erosion out of the terrain, add the deposit

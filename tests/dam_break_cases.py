@@ -164,7 +164,7 @@ def mangeney_case(h0=5.0, width=2.0, travel=5.0, slope_deg=30.0, friction_deg=20
     return _score(sph, x, depth, exact, region, s_front * cos, 0.0, h0 / cos)
 
 
-def bingham_deposit_case(max_duration=120.0, stop_kinetic_fraction=0.01, spacing_ratio=None):
+def bingham_deposit_case(max_duration=120.0, stop_kinetic_fraction=None, spacing_ratio=None):
     """The paper's Bingham dam break (section 5): rho 1000, tau_y 10 kPa, mu 3000 Pa s, a
     10 m deep reservoir 20 m long against a wall, run as a whole event (until it ends by
     itself or at ``max_duration``). Returns the component and a report: steps per

@@ -255,7 +255,7 @@ def test_bad_config_is_one_line_and_exit_2(files, edit, message):
 
 
 def test_a_run_that_cannot_go_on_is_one_line_and_exit_2(files):
-    """A SimulationError (here a viscosity whose time step is below its floor at the
+    """A SimulationError (here a viscosity too high for the particle spacing at the
     release) is a fault of the inputs for the command: one line, status 2, nothing written."""
     tmp, dem, release = files
     text = config_text(dem, release, tmp / "out").replace(
@@ -265,9 +265,9 @@ def test_a_run_that_cannot_go_on_is_one_line_and_exit_2(files):
     (tmp / "viscous.toml").write_text(text)
     status, _, err = sphflow("run", tmp / "viscous.toml", "--no-progress")
     assert status == 2, err
-    assert err.count("\n") == 1 and err.startswith("sphflow run: error: SPHRunout: the time "
-                                                    "step fell to"), err
-    assert "below its floor" in err and "at node" in err
+    assert err.count("\n") == 1 and err.startswith("sphflow run: error: SPHRunout: the "
+                                                    "Bingham in-plane stress would need"), err
+    assert "stages per step at the release" in err and "coarser particle_spacing" in err
     assert not (tmp / "out").exists()
 
 

@@ -5,50 +5,29 @@ import numpy as np
 import pytest
 from landlab import RasterModelGrid
 
-from landlab_sphflow import Bingham, Frictional, SPHRunout
-from landlab_sphflow.analytic import bingham_front_coefficient, point_mass_stop
+from landlab_sphflow import Frictional, SPHRunout
+from landlab_sphflow.analytic import point_mass_stop
 
-from .helpers import channel_grid
+from .dam_break_cases import bingham_deposit_case
 
 pytestmark = pytest.mark.slow
 
 
 def test_bingham_dam_break_deposit():
-    """The slump stops at its yield state with eq. 52's distal profile and stays there.
+    """The paper's Bingham dam break (section 5, 10 m x 20 m, 0.25 m grid, default spacing
+    and stopping criteria) ends by itself, stays at rest, and its distal deposit on the grid
+    field follows eq. 52's h**2 = 2 tau_y (x0 - x) / (rho g) within 10 %.
 
-    The kinetic-energy criterion is off (``stop_kinetic_fraction=0``): it would freeze the
-    slump while it still creeps towards its yield state (at 1 % of the peak kinetic energy
-    it moved 0.30 m more in 10 s once stepped on), and eq. 52 is the profile at that state.
+    "At rest" is the component's criterion: no particle faster than ``rest_speed`` (1
+    mm/s); the front, at its critical state, creeps on below it, so 10 s more of stepping
+    may move a particle by at most 1 cm.
     """
-    rho, tau_y, mu = 1000.0, 1.0e4, 3000.0
-    grid = channel_grid(0.0, 30.0, 2.0, 0.5, left="wall", right="wall")
-    source = (grid.x_of_node < 5.0) & (grid.status_at_node == 0)
-    sph = SPHRunout(grid, source_mask=source, source_thickness=10.0, density=rho,
-                    rheology=Bingham(yield_stress=tau_y, viscosity=mu), particle_spacing=0.25,
-                    max_duration=120.0, stop_kinetic_fraction=0.0)
-    sph.run_one_step()
-    assert sph.at_rest and sph.elapsed_time < 120.0, f"still moving at {sph.elapsed_time} s"
-    assert sph.volume_balance.relative_error < 1e-10
-    stopped_at = sph.elapsed_time
-    resting = sph.particles
-    # stays at rest: 10 s more of stepping moves no particle by more than 1 cm (the deposit
-    # is 13 m long; particles at its critical front still creep at ~1 mm/s, see rest_speed)
-    sph.run_one_step(dt=10.0)
-    moved = float(np.hypot(sph.particles.x - resting.x, sph.particles.y - resting.y).max())
-    assert moved < 1e-2
-
-    # distal deposit, the outer 30 % of its length (eq. 52 is the profile "close to the
-    # front", where the slump stopped at its yield state): fit h**2 = C (x0 - x)
-    p = sph.particles
-    x, h = p.x.values, p.flow_depth.values
-    x0 = float(x.max())
-    distal = x > 0.7 * x0
-    slope, intercept = np.polyfit(x[distal], h[distal] ** 2, 1)
-    coefficient = -slope
-    expected = bingham_front_coefficient(tau_y, rho)
-    print(f"Bingham: stopped at {stopped_at:.1f} s, then moved {moved:.2e} m in 10 s, "
-          f"front {x0:.2f} m, h^2 coefficient {coefficient:.3f} vs {expected:.3f} m")
-    assert abs(coefficient - expected) <= 0.10 * expected
+    sph, report = bingham_deposit_case(max_duration=300.0)
+    print(report)
+    assert report["ended by itself"], f"still moving at {report['ended at (s)']} s"
+    assert report["volume error"] < 1e-10
+    assert report["largest move in 10 s more (m)"] < 1e-2
+    assert abs(report["coefficient error"]) <= 0.10
 
 
 def test_pile_below_friction_angle_does_not_move():
