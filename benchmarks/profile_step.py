@@ -17,8 +17,9 @@ import numba
 import numpy as np
 from numba import njit
 
+from landlab_sphflow.layout import SELF_DEPTH, Accumulators
 from landlab_sphflow.sph.mapping import observe
-from landlab_sphflow.particles import ELL, H, REMOVED, X, Y
+from landlab_sphflow.particles import ELL, REMOVED, X, Y
 from landlab_sphflow.rheology import FRICTIONAL
 from landlab_sphflow.sph import evaluation as ev
 from landlab_sphflow.sph import integrator as eng
@@ -77,8 +78,7 @@ def stages(sim):
         slots = partner_capacity(s.pair_count, s.pair_start, n, n_total, s.ghost_source)
         if slots > len(s.partners):
             s.partners = np.empty(slots + slots // 4, dtype=np.int32)
-        if depth_and_partners(n_total, n, s.by_cell, f[H], st, s.order, cell_start, grid,
-                              s.pair_start, s.pair_count, s.partners, s.cell_of):
+        if depth_and_partners(s.arrays, n, n_total, (cell_start, grid), s.pair_lists):
             s.partners = relist_outgrown(n_total, f, s.by_cell, s.order, cell_start, grid,
                                          slots, s.pair_start, s.pair_count, s.partners)
         shared["one_sided"] = s.cell_of[:n_total].copy()
@@ -107,15 +107,15 @@ def stages(sim):
         ("reverse lists", reverse),
         ("reverse depth + terrain", lambda: ev.reverse_depth_and_terrain(
             f, st, n, s.reverse_start, s.reverse, t.surfaces, t.geometry, sim.physics,
-            sim.rheo_kind)),
+            sim.rheo_kind, sim.law[SELF_DEPTH])),
         ("copy v, c, p, h", copy_flow_rows),
         ("pair forces", forces),
         ("kick, ell, step, status", lambda: eng.finish_step(f, st, n, 0.0, sim.physics,
                                                             sim.rheo_kind, sim.rheo,
                                                             sim.law, t.geometry)),
-        ("observers", lambda: observe(f, st, n, t.kind, t.geometry, 0.0, 0.05,
-                                      sim._scratch_volume, sim._scratch_momentum,
-                                      sim._scratch_weights, *peaks)),
+        ("observers", lambda: observe(f, st, n, t.arrays, 0.0, 0.05, Accumulators(
+            sim._scratch_volume, sim._scratch_momentum, sim._scratch_weights, *peaks,
+            sim.kinetic.copy()))),
     ]
 
 

@@ -38,23 +38,23 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
         for a in range(0, len(x) - run, STRIDE):
             b = a + run
             if kind == 0:
-                h, one_sided = own_depth_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
-                                             b_row[a:b], a_row[a:b], 0.5, 0.5, 0.5, 0.3,
-                                             0.25)
+                h, one_sided = own_depth_run((x[a:b], y[a:b], a_row[a:b]),
+                                             (a_row[a:b], b_row[a:b], a_row[a:b]),
+                                             (0.5, 0.5), (0.5, 0.3), 0.25)
                 acc += h + one_sided
             elif kind == 3:
-                h, _ = own_depth_run(x[a:b], y[a:b], a_row[a:b], None, None, None, 0.5, 0.5,
-                                     0.5, 0.3, 0.25)
+                h, _ = own_depth_run((x[a:b], y[a:b], a_row[a:b]), None, (0.5, 0.5),
+                                     (0.5, 0.3), 0.25)
                 acc += h
             elif kind == 1:
-                g = own_gradient_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b], a_row[a:b],
-                                     b_row[a:b], a_row[a:b], 0.5, 0.5, 0.1, 0.1, 0.5, 0.3,
-                                     0.25)
+                g = own_gradient_run((x[a:b], y[a:b], a_row[a:b], a_row[a:b], a_row[a:b],
+                                      b_row[a:b], a_row[a:b]), (0.5, 0.5, 0.1, 0.1),
+                                     (0.5, 0.3), 0.25)
                 acc += g[0] + g[3]
             else:
-                px, py, s = own_forces_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
-                                           b_row[a:b], b_row[a:b], a_row[a:b], a_row[a:b],
-                                           a_row[a:b], b_row[a:b], a_row[a:b], fields, 0,
+                px, py, s = own_forces_run((x[a:b], y[a:b], a_row[a:b], a_row[a:b],
+                                            a_row[a:b], b_row[a:b], a_row[a:b], a_row[a:b]),
+                                           (b_row[a:b], b_row[a:b], a_row[a:b]), fields, 0,
                                            0.25)
                 acc += px + s
     return acc

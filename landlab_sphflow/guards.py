@@ -29,7 +29,7 @@ from numba import njit
 
 from .particles import AX, AY, GN, H, HWREL, P1, REMOVED, VX, VY, X, XOLD, Y, YOLD
 from .rheology import FRICTIONAL, static_resistance
-from .sph.evaluation import RHO, RHO_W
+from .layout import B_FACT, DX, DY, ELL0, RHO, RHO_W
 from .sph.integrator import particle_time_step
 from .sph.viscous import explicit_viscous_bound, largest_viscosity, stage_count
 from .sph.rates import pore_pressure_decay
@@ -102,7 +102,7 @@ def rest_for(fields, status, n, rheo_kind, rheo, dt):
         return
     for i in range(n):
         if status[i] != REMOVED:
-            fields[P1, i] = pore_pressure_decay(fields[P1, i], rheo[3],
+            fields[P1, i] = pore_pressure_decay(fields[P1, i], rheo[B_FACT],
                                                 fields[HWREL, i] * fields[H, i], dt)
 
 
@@ -178,14 +178,14 @@ def time_step_message(sim, when):
     """The error of a time step below its floor, naming the particle that sets it."""
     s = sim.state
     t = sim.terrain
-    i = smallest_step(s.fields, s.status, s.n, sim.physics, min(t.geometry[2], t.geometry[3]))
+    i = smallest_step(s.fields, s.status, s.n, sim.physics, min(t.geometry[DX], t.geometry[DY]))
     f = s.fields
     detail = (f"; look at topographic__elevation near that node ({_relief(t)}: an "
               "unclosed NODATA value?)")
     return (
         f"SPHRunout: the time step fell to {sim._dt:.3g} s {when}, below its floor of "
         f"{sim.time_step_floor:.3g} s = {TIME_STEP_FLOOR:g} ell0 / v_max (ell0 = "
-        f"{sim.law[0]:.3g} m, v_max = {sim.speed_limit:.3g} m/s): the run would take over "
+        f"{sim.law[ELL0]:.3g} m, v_max = {sim.speed_limit:.3g} m/s): the run would take over "
         f"{1.0 / max(sim._dt, 1e-300):.3g} steps per simulated second. The smallest step is that of the "
         f"particle at {_place(sim, i)}: speed {math.hypot(f[VX, i], f[VY, i]):.3g} m/s, "
         f"acceleration {math.hypot(f[AX, i], f[AY, i]):.3g} m/s**2, depth {f[H, i]:.3g} m"

@@ -12,6 +12,8 @@ import mmap
 import numpy as np
 import xarray as xr
 
+from .layout import PairLists, Particles
+
 X, Y, VX, VY, VOL, H, ELL, P1, AX, AY, GN, SIGNAL, PF, CS, SXX, SXY, SYY, XOLD, YOLD = range(19)
 DUDX, DUDY, DVDX, DVDY, MUEFF = range(19, 24)
 HWREL = 24
@@ -120,6 +122,24 @@ class ParticleState:
         self.fields[ELL, :n] = smoothing_length
         self.fields[HWREL, :n] = saturation
         self.fields[PID, :n] = np.arange(n)
+
+    @property
+    def arrays(self):
+        """The state as the engine takes it, a :class:`~landlab_sphflow.layout.Particles`."""
+        return Particles(self.fields, self.status, self.by_cell, self.cell_of, self.order,
+                         self.ghost_source, self.ghost_mirror)
+
+    @property
+    def pair_lists(self):
+        """The partner lists, a :class:`~landlab_sphflow.layout.PairLists`; set it to keep
+        the arrays the engine returns (they grow)."""
+        return PairLists(self.pair_count, self.pair_start, self.partners, self.reverse_start,
+                         self.reverse)
+
+    @pair_lists.setter
+    def pair_lists(self, lists):
+        self.partners = lists.partners
+        self.reverse = lists.reverse
 
     def row(self, index):
         """View of one field for the real particles (in the engine's current order)."""

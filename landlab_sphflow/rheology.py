@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .layout import QUADRATIC, TAN_BASAL, VISCOSITY, VOELLMY_MU, VOELLMY_XI, YIELD_STRESS
+
 FRICTIONAL = 0
 BINGHAM = 1
 VOELLMY = 2
@@ -95,6 +97,7 @@ class Frictional:
         return float(min(self.tan_delta, self.tan_phi))
 
     def engine_parameters(self):
+        # at layout.TAN_BASAL, HW_REL, PW_REL, B_FACT
         return FRICTIONAL, np.array(
             [self.tan_basal, self.hw_rel, self.pw_rel, self.b_fact], dtype=np.float64
         )
@@ -154,6 +157,7 @@ class Bingham:
             raise ValueError("yield_stress and viscosity cannot both be zero")
 
     def engine_parameters(self):
+        # at layout.YIELD_STRESS, VISCOSITY, QUADRATIC, IN_PLANE_STRESS
         quadratic = 1.0 if self.closure == "quadratic" else 0.0
         return BINGHAM, np.array(
             [self.yield_stress, self.viscosity, quadratic, float(self.in_plane_stress)],
@@ -194,6 +198,7 @@ class Voellmy:
         _check(self, "xi", low=0.0, low_open=True)
 
     def engine_parameters(self):
+        # at layout.VOELLMY_MU, VOELLMY_XI (and two unused, as long as the others')
         return VOELLMY, np.array([self.mu, self.xi, 0.0, 0.0], dtype=np.float64)
 
 
@@ -209,7 +214,7 @@ def frictional_resistance(params, h, g_n, p1, hw_rel, rho, rho_w):
     the bed: g_n h = g cos(theta) h_n on a plane.
     """
     sigma_eff = g_n * h * (rho - rho_w * hw_rel) - p1
-    return params[0] * max(sigma_eff, 0.0) / (rho * h)
+    return params[TAN_BASAL] * max(sigma_eff, 0.0) / (rho * h)
 
 
 @njit(cache=True, inline="always")
@@ -245,8 +250,8 @@ def bingham_resisted_speed(params, speed, along, h, h_normal, dt, rho):
     cubic (quadratic) in eta, solved in closed form. tau_y = 0: Newtonian, tau_B = 3 mu u /
     h_n. Returns 0 where the yield stress holds the particle (eta = 1).
     """
-    tau_y = params[0]
-    mu = params[1]
+    tau_y = params[YIELD_STRESS]
+    mu = params[VISCOSITY]
     if tau_y <= 0.0:
         return speed / (1.0 + dt * 3.0 * mu * along / (h_normal * rho * h))
     drag = dt * tau_y / (rho * h)  # speed lost at eta = 1, the yield stress alone
@@ -255,7 +260,7 @@ def bingham_resisted_speed(params, speed, along, h, h_normal, dt, rho):
     c = h_normal * tau_y / (6.0 * mu * along) if mu > 0.0 else math.inf
     if not math.isfinite(c):  # mu = 0: tau_B = tau_y whatever the speed
         return speed - drag
-    if params[2] > 0.5:
+    if params[QUADRATIC] > 0.5:
         # 3/2 c eta**2 - (57/16 c + s1) eta + (65/32 c + D) = 0, smaller root
         b = 57.0 / 16.0 * c + speed
         disc = b * b - 6.0 * c * (65.0 / 32.0 * c + drag)
@@ -276,24 +281,27 @@ def voellmy_resisted_speed(params, speed, along, h, g_n, dt, g):
     surface (the law as RAMMS and AvaFrame define it; g_n h = g cos(theta) h_n): s =
     s1 - dt (mu g_n + beta s**2), beta = g along**2 / (xi h), the positive root.
     """
-    c = speed - dt * params[0] * g_n
+    c = speed - dt * params[VOELLMY_MU] * g_n
     if c <= 0.0:
         return 0.0
-    b = dt * g * along * along / (params[1] * h)
+    b = dt * g * along * along / (params[VOELLMY_XI] * h)
     return 2.0 * c / (1.0 + math.sqrt(1.0 + 4.0 * b * c))
 
 
 @njit(cache=True, inline="always")
-def resisted_speed(kind, params, speed, along, h, h_normal, g_n, p1, hw_rel, dt, rho,
-                   rho_w, g):
+def resisted_speed(kind, params, speed, along, column, dt, material):
     """Horizontal speed after ``dt`` of the law ``kind``'s basal resistance from ``speed``.
 
-    The resistance tau_b / (rho h) decelerates the horizontal velocity (h vertical,
-    ``h_normal`` slope-normal, ``along`` = u / |v| the ratio of the speed along the surface
-    to the horizontal one). Speed-dependent laws are integrated backward (implicit) over
+    The resistance tau_b / (rho h) decelerates the horizontal velocity; ``along`` = u / |v|
+    is the ratio of the speed along the surface to the horizontal one, ``column`` = (h,
+    h_normal, g_n, P1, hw_rel) the particle's column (vertical and slope-normal depth,
+    normal gravity, basal pore pressure, saturated fraction), ``material`` = (rho, rho_w,
+    g). Speed-dependent laws are integrated backward (implicit) over
     the step, so the terminal speed of a uniform flow does not depend on the time step;
     the speed never changes sign: a law can stop a particle, never reverse it.
     """
+    h, h_normal, g_n, p1, hw_rel = column
+    rho, rho_w, g = material
     if kind == FRICTIONAL:
         loss = dt * frictional_resistance(params, h, g_n, p1, hw_rel, rho, rho_w)
         return max(speed - loss, 0.0)
@@ -310,5 +318,5 @@ def static_resistance(kind, params, h, g_n, p1, hw_rel, rho, rho_w):
     if kind == FRICTIONAL:
         return frictional_resistance(params, h, g_n, p1, hw_rel, rho, rho_w)
     if kind == BINGHAM:
-        return params[0] / (rho * h)
-    return params[0] * g_n
+        return params[YIELD_STRESS] / (rho * h)
+    return params[VOELLMY_MU] * g_n

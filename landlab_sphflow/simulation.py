@@ -27,7 +27,10 @@ from .sph.mapping import FOOTPRINT_NODES, window_depth_and_speed
 from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ZS, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
-from .sph.evaluation import DT_FLOOR, HEAD, SPEED_LIMIT, evaluate_rates
+from .layout import (
+    DT_FLOOR, HEAD, SPEED_LIMIT, Accumulators, Clock, Erosion, Parameters,
+)
+from .sph.evaluation import evaluate_rates
 from .sph.integrator import advance, finish_step
 from .sph.kernels import lattice_self_correction
 
@@ -99,12 +102,12 @@ class Simulation:
         max_particles = max(int(max_particle_growth * len(x)), len(x))
         self.state = ParticleState(x, y, volume, np.full(len(x), ell0), saturation,
                                    capacity=max_particles)
-        self.physics = np.array(
+        self.physics = np.array(  # at layout.G .. HEAD
             [GRAVITY, density, fluid_density, CFL_NUMBER, depth_threshold, rest_speed,
              stop_kinetic_fraction, math.inf, 0.0, math.inf],
             dtype=np.float64,
         )
-        self.law = np.array(
+        self.law = np.array(  # at layout.ELL0 .. MAX_PARTICLES
             [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0,
              SELF_DEPTH_CORRECTION, SPLIT_AREA, SPLIT_GENERATIONS, max_particles]
         )
@@ -158,16 +161,28 @@ class Simulation:
         s = self.state
         if s.n == 0:
             return math.inf
-        t = self.terrain
-        s.partners, s.reverse = evaluate_rates(
-            s.fields, s.by_cell, s.status, s.n, s.cell_of, s.order, s.ghost_source,
-            s.ghost_mirror, s.pair_count, s.pair_start, s.partners, s.reverse_start,
-            s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
-            self.law, self.rheo_kind, self.rheo, self.stress, 0.0,
-        )
+        s.pair_lists = evaluate_rates(s.arrays, s.n, s.pair_lists, self.terrain.arrays,
+                                      self.parameters, 0.0)
         dt, _ = finish_step(s.fields, s.status, s.n, 0.0, self.physics, self.rheo_kind,
-                            self.rheo, self.law, t.geometry)
+                            self.rheo, self.law, self.terrain.geometry)
         return dt
+
+    @property
+    def parameters(self):
+        """The engine's :class:`~landlab_sphflow.layout.Parameters`."""
+        return Parameters(self.physics, self.law, self.rheo_kind, self.rheo, self.stress)
+
+    @property
+    def accumulators(self):
+        """The engine's :class:`~landlab_sphflow.layout.Accumulators`."""
+        return Accumulators(self._scratch_volume, self._scratch_momentum,
+                            self._scratch_weights, self.peak_depth, self.peak_speed,
+                            self.peak_flux, self.arrival, self.touched, self.kinetic)
+
+    @property
+    def erosion(self):
+        """The engine's :class:`~landlab_sphflow.layout.Erosion`."""
+        return Erosion(self.entrainment_coefficient, self.erodible_volume, self.eroded_volume)
 
     def run(self, t_end, progress=None, max_steps=None, stop_at_rest=True):
         """Advance to ``t_end`` (s); returns the steps taken.
@@ -225,19 +240,11 @@ class Simulation:
     def _advance(self, t_end, chunk, stop_at_rest):
         """One call of the engine, booked; returns the steps it took."""
         s = self.state
-        t = self.terrain
-        (self.time, self._dt, steps, outflow, self.at_rest, s.partners, s.reverse, s.n,
-         s.next_id) = advance(
-            s.fields, s.by_cell, s.status, s.n, s.cell_of, s.order, s.ghost_source,
-            s.ghost_mirror, s.pair_count, s.pair_start, s.partners, s.reverse_start,
-            s.reverse, t.kind, t.wall_distance, t.surfaces, t.geometry, self.physics,
-            self.law, self.rheo_kind, self.rheo, self.stress, self.time, t_end, self._dt, chunk,
-            self._scratch_volume, self._scratch_momentum, self._scratch_weights,
-            self.peak_depth, self.peak_speed, self.peak_flux, self.arrival, self.touched,
-            stop_at_rest,
-            self.entrainment_coefficient,
-            self.erodible_volume, self.eroded_volume, self.kinetic, s.next_id,
-        )
+        clock = Clock(float(self.time), float(t_end), float(self._dt), int(chunk),
+                      bool(stop_at_rest))
+        (self.time, self._dt, steps, outflow, self.at_rest, s.pair_lists, s.n,
+         s.next_id) = advance(s.arrays, s.n, s.next_id, s.pair_lists, self.terrain.arrays,
+                              self.parameters, self.accumulators, self.erosion, clock)
         self.n_steps += steps
         self.outflow += outflow
         return steps
@@ -265,18 +272,15 @@ class Simulation:
         ``whole`` makes the window the whole grid.
         """
         s = self.state
-        t = self.terrain
+        t = self.terrain.arrays
+        accumulators = self.accumulators
         with deferred_signals():  # compiled code, compiled on the first call
             rows, cols, depth, speed = window_depth_and_speed(
-                s.fields, s.status, s.n, t.kind, t.geometry, self.touched,
-                self._scratch_volume, self._scratch_momentum, self._scratch_weights,
-                whole=whole)
+                s.fields, s.status, s.n, t, accumulators, whole=whole)
             if finished:
                 deposit = depth.copy()
             else:
                 # the resting particles lie within the window already: it does not grow
                 _, _, deposit, _ = window_depth_and_speed(
-                    s.fields, s.status, s.n, t.kind, t.geometry, self.touched,
-                    self._scratch_volume, self._scratch_momentum, self._scratch_weights,
-                    resting_only=True, whole=whole)
+                    s.fields, s.status, s.n, t, accumulators, resting_only=True, whole=whole)
         return rows, cols, depth, speed, deposit

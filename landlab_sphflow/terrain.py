@@ -10,12 +10,11 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from .layout import DX, DY, X0, Y0, TerrainArrays
+
 ACTIVE = 0
 WALL = 1
 OPEN = 2
-HAS_WALLS = 4
-"""Entry of ``Terrain.geometry`` (``[x0, y0, dx, dy, has_walls]``): 1.0 if any node is a
-wall, else 0.0 (no mirror ghosts are ever needed then)."""
 
 
 def fill_unusable(z, usable):
@@ -82,9 +81,15 @@ class Terrain:
         self.surfaces = np.ascontiguousarray(
             np.stack([z, zx, zy, zxx, 0.5 * (zxy + zyx), zyy]), dtype=np.float64
         )
+        # layout.X0, Y0, DX, DY, HAS_WALLS (no wall: no mirror ghost is ever needed)
         self.geometry = np.array([x0, y0, dx, dy, float((self.kind == WALL).any())],
                                  dtype=np.float64)
         self.wall_distance = wall_distance(self.kind)
+
+    @property
+    def arrays(self):
+        """The terrain as the engine reads it, a :class:`~landlab_sphflow.layout.TerrainArrays`."""
+        return TerrainArrays(self.kind, self.wall_distance, self.surfaces, self.geometry)
 
 
 def wall_distance(kind):
@@ -105,8 +110,8 @@ def sample_terrain(surfaces, geometry, x, y):
     """Bilinear values of (Z, Z_x, Z_y, Z_xx, Z_xy, Z_yy) at (x, y)."""
     n_rows = surfaces.shape[1]
     n_cols = surfaces.shape[2]
-    fx = (x - geometry[0]) / geometry[2]
-    fy = (y - geometry[1]) / geometry[3]
+    fx = (x - geometry[X0]) / geometry[DX]
+    fy = (y - geometry[Y0]) / geometry[DY]
     col = min(max(int(math.floor(fx)), 0), n_cols - 2)
     row = min(max(int(math.floor(fy)), 0), n_rows - 2)
     tx = fx - col

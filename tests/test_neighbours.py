@@ -10,7 +10,8 @@ from landlab_sphflow.particles import (
 )
 from landlab_sphflow.sph.boundaries import make_ghosts
 from landlab_sphflow.sph.depth import reverse_depth
-from landlab_sphflow.sph.evaluation import SELF_DEPTH, evaluate_rates, find_pairs_and_depth
+from landlab_sphflow.layout import SELF_DEPTH
+from landlab_sphflow.sph.evaluation import evaluate_rates, find_pairs_and_depth
 from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
 from landlab_sphflow.sph.neighbours import (
     MAX_CELLS_PER_PARTICLE, bin_particles, count_length_changes, shares_smoothing_length,
@@ -69,9 +70,7 @@ def test_one_sided_and_reverse_lists_and_depths_match_brute_force(seed):
     ell[wide] = rng.uniform(1.0, 6.0, wide.sum())  # thin-sheet particles: wide supports
     s = ParticleState(x, y, volume, ell)
     s.partners = s.partners[:10]  # too few slots: the lists must grow
-    grid, cell_start, s.partners, s.reverse = find_pairs_and_depth(
-        s.fields, s.by_cell, s.status, n, n, s.cell_of, s.order, s.ghost_source,
-        s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse)
+    (cell_start, grid), s.pair_lists = find_pairs_and_depth(s.arrays, n, n, s.pair_lists)
     shared, other = run_kinds(s, grid, cell_start, n)
     assert shared > 0 and other > 0, "one of the two depth loops went untested"
     assert len(s.partners) > 10, "the one-sided lists did not grow"
@@ -120,10 +119,7 @@ def test_partner_lists_with_mirror_ghosts_match_brute_force():
                               s.ghost_source, s.ghost_mirror)  # the same ghosts again
     assert n_total > n, "no ghost: the case does not test them"
     # the lists at these smoothing lengths (a step updates them after its rates)
-    s.partners, s.reverse = evaluate_rates(
-        f, s.by_cell, s.status, n, s.cell_of, s.order, s.ghost_source, s.ghost_mirror,
-        s.pair_count, s.pair_start, s.partners, s.reverse_start, s.reverse, t.kind, t.wall_distance,
-        t.surfaces, t.geometry, sim.physics, sim.law, sim.rheo_kind, sim.rheo, sim.stress, 0.0)
+    s.pair_lists = evaluate_rates(s.arrays, n, s.pair_lists, t.arrays, sim.parameters, 0.0)
     assert (s.reverse[:s.reverse_start[n]] >= n).any(), "no ghost in a reverse list"
     live = s.status[:n_total] != REMOVED
     x, y, ell, vol = f[X, :n_total], f[Y, :n_total], f[ELL, :n_total], f[VOL, :n_total]

@@ -60,9 +60,7 @@ def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
     ell[wide] = rng.uniform(1.0, 6.0, wide.sum())  # one-sided pairs: reverse lists used
     s = ParticleState(x, y, rng.uniform(0.5, 1.5, n), ell)
     f = s.fields
-    grid, cell_start, s.partners, s.reverse = find_pairs_and_depth(
-        f, s.by_cell, s.status, n, n, s.cell_of, s.order, s.ghost_source, s.pair_count,
-        s.pair_start, s.partners, s.reverse_start, s.reverse)
+    (cell_start, grid), s.pair_lists = find_pairs_and_depth(s.arrays, n, n, s.pair_lists)
     assert s.reverse_start[n] > 0, "no reverse partner: the reverse part went untested"
     shared, other = run_kinds(s, grid, cell_start, n)
     assert shared > 0 and other > 0, "one of the two force loops went untested"

@@ -98,9 +98,7 @@ def random_cloud(n=400, seed=5):
     ell[wide] = rng.uniform(1.0, 2.5, wide.sum())
     s = ParticleState(x, y, rng.uniform(0.5, 1.5, n), ell)
     f = s.fields
-    grid, cell_start, s.partners, s.reverse = find_pairs_and_depth(
-        f, s.by_cell, s.status, n, n, s.cell_of, s.order, s.ghost_source, s.pair_count,
-        s.pair_start, s.partners, s.reverse_start, s.reverse)
+    (cell_start, grid), s.pair_lists = find_pairs_and_depth(s.arrays, n, n, s.pair_lists)
     assert s.reverse_start[n] > 0, "no reverse partner: the reverse part went untested"
     # the depth by summation, as the engine's (the stages' bound assumes it)
     r = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
@@ -113,9 +111,8 @@ def random_cloud(n=400, seed=5):
 
 def update(s, grid, cell_start, dt, stress=(0.0, MU, 0.0, 1.0)):
     n = s.n
-    return stress_update(s.fields, s.by_cell, s.status, n, n, (s.ghost_source, s.ghost_mirror),
-                         (s.order, cell_start, grid), (s.reverse_start, s.reverse),
-                         np.array(stress), RHO, dt)
+    return stress_update(s.arrays, n, n, (cell_start, grid), s.pair_lists, np.array(stress),
+                         RHO, dt)
 
 
 def brute_force_stress_acceleration(f, n):

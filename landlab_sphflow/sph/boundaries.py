@@ -11,10 +11,12 @@ import math
 
 from numba import njit
 
+from ..layout import DX, DY, HAS_WALLS, X0, Y0
+
 from ..particles import (
     AX, AY, ELL, ENERGY, REMOVED, SXY, VOL, VX, VY, X, XOLD, Y, YOLD, ZX, ZY,
 )
-from ..terrain import HAS_WALLS, OPEN, WALL
+from ..terrain import OPEN, WALL
 from .rates import kinetic_energy
 
 MIRROR_X = 1
@@ -24,8 +26,8 @@ MIRROR_Y = 2
 @njit(cache=True, inline="always")
 def node_of(geometry, n_rows, n_cols, x, y):
     """(row, col) of the node whose cell holds (x, y); (-1, -1) off the grid."""
-    col = int(math.floor((x - geometry[0]) / geometry[2] + 0.5))
-    row = int(math.floor((y - geometry[1]) / geometry[3] + 0.5))
+    col = int(math.floor((x - geometry[X0]) / geometry[DX] + 0.5))
+    row = int(math.floor((y - geometry[Y0]) / geometry[DY] + 0.5))
     if col < 0 or col >= n_cols or row < 0 or row >= n_rows:
         return -1, -1
     return row, col
@@ -39,8 +41,8 @@ def _wall_face(kind, geometry, row, col, d_row, d_col, reach, position):
     returns NaN if an open cell, the grid edge or the end of the reach comes first.
     """
     n_rows, n_cols = kind.shape
-    spacing = geometry[2] if d_col != 0 else geometry[3]
-    origin = geometry[0] if d_col != 0 else geometry[1]
+    spacing = geometry[DX] if d_col != 0 else geometry[DY]
+    origin = geometry[X0] if d_col != 0 else geometry[Y0]
     k = 1
     while True:
         r = row + k * d_row
@@ -137,7 +139,7 @@ def make_ghosts(fields, status, n, kind, wall_distance, geometry, reach, source,
     if geometry[HAS_WALLS] == 0.0:
         return 0
     n_rows, n_cols = kind.shape
-    cell = min(geometry[2], geometry[3])
+    cell = min(geometry[DX], geometry[DY])
     for i in range(n):
         source[i] = 0
         if status[i] == REMOVED:
@@ -208,12 +210,12 @@ def apply_boundaries(fields, status, n, kind, geometry):
         if row >= 0 and kind[row, col] == WALL:
             row0, col0 = node_of(geometry, n_rows, n_cols, fields[XOLD, i], fields[YOLD, i])
             if col != col0 and kind[row0, col] == WALL:
-                face = geometry[0] + (col0 + 0.5 * (col - col0)) * geometry[2]
+                face = geometry[X0] + (col0 + 0.5 * (col - col0)) * geometry[DX]
                 fields[X, i] = 2.0 * face - fields[X, i]
                 fields[VX, i] = -fields[VX, i]
             row, col = node_of(geometry, n_rows, n_cols, fields[X, i], fields[Y, i])
             if row >= 0 and row != row0 and kind[row, col] == WALL:
-                face = geometry[1] + (row0 + 0.5 * (row - row0)) * geometry[3]
+                face = geometry[Y0] + (row0 + 0.5 * (row - row0)) * geometry[DY]
                 fields[Y, i] = 2.0 * face - fields[Y, i]
                 fields[VY, i] = -fields[VY, i]
             row, col = node_of(geometry, n_rows, n_cols, fields[X, i], fields[Y, i])

@@ -13,7 +13,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles import CCHANGES, CELL, CWNORM, CINVS, CVOL, CX, CY, ELL, REMOVED, X, Y
+from ..layout import CELL_COLUMNS
+from ..particles import CCHANGES, CELL, CWNORM, CINVS, CVOL, CX, CY, ELL, H, REMOVED, X, Y
 from .kernels import SUPPORT, kernel_constants, kernel_w_from
 from .neighbours import search_window, shares_smoothing_length
 from .rates import separation, symmetric_w
@@ -21,25 +22,30 @@ from .simd import DEPTH_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, whole_blocks
 
 
 @njit(cache=True, inline="always")
-def own_depth_run(x, y, volume, ell, inv_support, w_norm, x_i, y_i, inv_support_i, w_norm_i,
-                  reach2):
-    """Over one contiguous run of cell-ordered candidates: sum V_J W_IJ of those within
-    the support of I (``reach2`` its radius squared), and how many of them are one-sided
-    (beyond their own support). Branch-free, so it runs in SIMD lanes.
+def own_depth_run(run, lengths, position_i, kernel_i, reach2):
+    """Over one contiguous run of cell-ordered candidates (``run`` = their x, y, V): sum
+    V_J W_IJ of those within the support of I (at ``position_i``, kernel constants
+    ``kernel_i`` = (1/support, W factor), ``reach2`` its radius squared), and how many of
+    them are one-sided (beyond their own support). Branch-free, so it runs in SIMD lanes.
 
-    ``ell, inv_support, w_norm`` None: every candidate of the run shares the smoothing
-    length of I (see :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`), so
-    W_IJ = W(r, l_I), bit for bit, and none is one-sided: one kernel a candidate and half
-    the rows read (the branch is pruned at compile time, so this is a second loop).
+    ``lengths`` = the candidates' (ell, 1/support, W factor), or None: every candidate of
+    the run shares the smoothing length of I (see
+    :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`), so W_IJ = W(r, l_I),
+    bit for bit, and none is one-sided: one kernel a candidate and half the rows read (the
+    branch is pruned at compile time, so this is a second loop).
     """
+    x, y, volume = run
+    x_i, y_i = position_i
+    inv_support_i, w_norm_i = kernel_i
     acc = 0.0
     one_sided = 0
     for k in range(len(x)):
         _, _, r2 = separation(x_i, y_i, x[k], y[k])
         inside = r2 < reach2
-        if ell is None:
+        if lengths is None:
             w = volume[k] * kernel_w_from(math.sqrt(r2), inv_support_i, w_norm_i)
         else:
+            ell, inv_support, w_norm = lengths
             w = volume[k] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i,
                                         inv_support[k], w_norm[k])
             reach_k = SUPPORT * ell[k]
@@ -49,12 +55,13 @@ def own_depth_run(x, y, volume, ell, inv_support, w_norm, x_i, y_i, inv_support_
 
 
 @njit(cache=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
-def list_one_sided_run(x, y, ell, order, a, b, x_i, y_i, reach2, n_real, partners, slot,
-                       last):
-    """List the one-sided partners of I among the cell-ordered candidates ``[a, b)``:
-    within its support (``reach2``), beyond their own. Written from ``slot`` on; ``last``
-    is the list's scratch slot, after its room: a list that reaches it has outgrown the
-    room. Returns how many there are and how many of them are real particles.
+def list_one_sided_run(candidates, span, position_i, reach2, n_real, partners, slots):
+    """List the one-sided partners of I (at ``position_i``) among the cell-ordered
+    candidates ``span`` = ``[a, b)`` (``candidates`` = the cell-ordered x, y, ell and
+    particle index): within its support (``reach2``), beyond their own. Written from
+    ``slots[0]`` on; ``slots[1]`` is the list's scratch slot, after its room: a list that
+    reaches it has outgrown the room. Returns how many there are and how many of them are
+    real particles (the first ``n_real``).
 
     Branch-free: every candidate is written to the next free slot, which only the
     partners then keep (a branch on a condition true for some of the candidates is
@@ -62,9 +69,12 @@ def list_one_sided_run(x, y, ell, order, a, b, x_i, y_i, reach2, n_real, partner
     copy (its call costs little next to a run, and only runs with one-sided partners make
     it).
     """
+    x, y, ell, order = candidates
+    x_i, y_i = position_i
+    slot, last = slots
     found = 0
     real = 0
-    for k in range(a, b):
+    for k in range(span[0], span[1]):
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         reach_k = SUPPORT * ell[k]
         partner = (r2 < reach2) & (r2 >= reach_k * reach_k)
@@ -102,35 +112,40 @@ def relist_outgrown(n_total, fields, by_cell, order, cell_start, grid, slots, st
         row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i], reach, grid)
         found = 0
         for row in range(row_lo, row_hi + 1):
-            first = row * int(grid[3])
+            first = row * int(grid[CELL_COLUMNS])
             listed, _ = list_one_sided_run(
-                cx, cy, cell, order, cell_start[first + col_lo], cell_start[first + col_hi + 1],
-                fields[X, i], fields[Y, i], reach * reach, n_total, partners, tail + found,
-                tail + count[i])  # (the count of real partners is not needed here)
+                (cx, cy, cell, order),
+                (cell_start[first + col_lo], cell_start[first + col_hi + 1]),
+                (fields[X, i], fields[Y, i]), reach * reach, n_total, partners,
+                (tail + found, tail + count[i]))  # (the count of real partners: not needed)
             found += listed
         tail += count[i] + 1  # its entries and a scratch slot
     return partners
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
-def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, grid, start,
-                       count, partners, one_sided):
+def depth_and_partners(particles, n_real, n_total, cells, lists):
     """Depth by SPH summation over the own support, and the one-sided lists, in one pass.
 
     h_I = sum_J V_J W_IJ (the paper's form after eq. 50) over the particles within the
     support of I (itself included), each row of cells of its window one contiguous run of
     the cell-ordered copy ``by_cell``; the partners whose support alone covers I are added
     by :func:`reverse_depth`. Each particle, ghosts included, lists the partners it
-    reaches that do not reach back (one-sided) in the slots from
-    ``start[i]``; ``count[i]`` is set to their number, ``one_sided[i]`` to the number of
-    them on real particles (the first ``n_real``). Returns the number of lists that did not
-    fit their slots (then only their first slots are written: see :func:`relist_outgrown`).
+    reaches that do not reach back (one-sided) in the slots of ``lists`` from
+    ``lists.start[i]``; ``lists.count[i]`` is set to their number, ``particles.cell_of[i]``
+    to the number of them on real particles (the first ``n_real``). ``cells`` =
+    ``(cell_start, grid)`` of the binning. Returns the number of lists that did not fit
+    their slots (then only their first slots are written: see :func:`relist_outgrown`).
     """
+    by_cell, status, order = particles.by_cell, particles.status, particles.order
+    h, one_sided = particles.fields[H], particles.cell_of
+    cell_start, grid = cells
+    start, count, partners = lists.start, lists.count, lists.partners
     for i in range(n_total):  # serial: a parallel region costs more than this loop
         if status[i] == REMOVED:  # not binned
             count[i] = 0
             one_sided[i] = 0
-    grid_cols = int(grid[3])
+    grid_cols = int(grid[CELL_COLUMNS])
     overflow = 0
     cx, cy, cvol, cell = by_cell[CX], by_cell[CY], by_cell[CVOL], by_cell[CELL]
     cinvs, cwnorm, changes = by_cell[CINVS], by_cell[CWNORM], by_cell[CCHANGES]
@@ -154,19 +169,20 @@ def depth_and_partners(n_total, n_real, by_cell, h, status, order, cell_start, g
             b = cell_start[first + col_hi + 1]
             lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
                                   DEPTH_BLOCK)
+            run = (cx[lo:hi], cy[lo:hi], cvol[lo:hi])
             if shares_smoothing_length(cell, changes, a, b, cell[m]):
-                run, _ = own_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], None, None, None,
-                                       x_i, y_i, inv_support_i, w_norm_i, reach2)
-                acc += run
+                summed, _ = own_depth_run(run, None, (x_i, y_i), (inv_support_i, w_norm_i),
+                                          reach2)
+                acc += summed
                 continue
-            run, n_one_sided = own_depth_run(
-                cx[lo:hi], cy[lo:hi], cvol[lo:hi], cell[lo:hi], cinvs[lo:hi], cwnorm[lo:hi],
-                x_i, y_i, inv_support_i, w_norm_i, reach2)
-            acc += run
+            summed, n_one_sided = own_depth_run(
+                run, (cell[lo:hi], cinvs[lo:hi], cwnorm[lo:hi]), (x_i, y_i),
+                (inv_support_i, w_norm_i), reach2)
+            acc += summed
             if n_one_sided > 0:  # rare: a wide particle next to narrow ones
-                listed, real = list_one_sided_run(cx, cy, cell, order, a, b, x_i, y_i,
-                                                  reach2, n_real, partners, first_slot + found,
-                                                  first_slot + room)
+                listed, real = list_one_sided_run(
+                    (cx, cy, cell, order), (a, b), (x_i, y_i), reach2, n_real, partners,
+                    (first_slot + found, first_slot + room))
                 found += listed
                 reaching += real
         h[i] = acc

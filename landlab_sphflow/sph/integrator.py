@@ -26,9 +26,10 @@ from ..particles import (
 from ..rheology import FRICTIONAL, resisted_speed
 from .boundaries import apply_boundaries
 from .entrainment import entrain
-from .evaluation import (
-    ALPHA, AREA, CFL, DT_FLOOR, ELL0, ELL_MAX, ELL_MIN, G, REST_SPEED, RHO, RHO_W, SPEED_LIMIT,
-    STOP_KINETIC, THRESHOLD, evaluate_rates,
+from .evaluation import evaluate_rates
+from ..layout import (
+    ALPHA, AREA, B_FACT, CFL, DT_FLOOR, DX, DY, ELL0, ELL_MAX, ELL_MIN, G, KINETIC_NOW,
+    KINETIC_PEAK, REST_SPEED, RHO, RHO_W, SPEED_LIMIT, STOP_KINETIC, THRESHOLD,
 )
 from .kernels import SUPPORT
 from .neighbours import sort_by_cell
@@ -94,7 +95,7 @@ def finish_step(fields, status, n, half_dt, physics, rheo_kind, rheo, law, geome
     (set-up) the kick changes nothing, the energy budget is set from the state and the
     status is left as it is.
     """
-    cell = min(geometry[2], geometry[3])
+    cell = min(geometry[DX], geometry[DY])
     dt = np.inf
     fastest = 0.0
     for i in prange(n):
@@ -169,10 +170,10 @@ def clamped_kick(fields, i, half_dt, physics, rheo_kind, rheo):
     if speed > 0.0:
         h = fields[H, i]
         along = math.sqrt(2.0 * kinetic_energy(vx, vy, zx, zy)) / speed
-        scale = resisted_speed(rheo_kind, rheo, speed, along, h,
-                               slope_normal_depth(h, zx, zy), fields[GN, i], fields[P1, i],
-                               fields[HWREL, i], half_dt, physics[RHO], physics[RHO_W],
-                               physics[G]) / speed
+        column = (h, slope_normal_depth(h, zx, zy), fields[GN, i], fields[P1, i],
+                  fields[HWREL, i])
+        scale = resisted_speed(rheo_kind, rheo, speed, along, column, half_dt,
+                               (physics[RHO], physics[RHO_W], physics[G])) / speed
     mean_vx = 0.5 * (vx0 + scale * vx)
     mean_vy = 0.5 * (vy0 + scale * vy)
     pair_ax = fields[AX, i] + fields[GN, i] * zx
@@ -194,7 +195,7 @@ def drift(fields, i, dt, rheo_kind, rheo):
     fields[X, i] += dt * fields[VX, i]
     fields[Y, i] += dt * fields[VY, i]
     if rheo_kind == FRICTIONAL:
-        fields[P1, i] = pore_pressure_decay(fields[P1, i], rheo[3],
+        fields[P1, i] = pore_pressure_decay(fields[P1, i], rheo[B_FACT],
                                             fields[HWREL, i] * fields[H, i], dt)
 
 
@@ -231,69 +232,70 @@ def kinetic_energy_total(fields, status, n):
 
 
 @njit(cache=True)
-def advance(fields, by_cell, status, n, cell_of, order, source, mirror, count, start,
-            partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics, law,
-            rheo_kind, rheo, stress, t, t_end, dt, max_steps, acc_volume, acc_momentum,
-            acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched, stop_at_rest,
-            entrainment_coefficient, erodible_volume, eroded_volume, kinetic, next_id):
-    """Step until ``t_end``, ``max_steps`` steps or no particles are left.
+def advance(particles, n, next_id, lists, terrain, parameters, accumulators, erosion, clock):
+    """Step from ``clock.t`` until ``clock.t_end``, ``clock.max_steps`` steps or no
+    particles are left.
 
-    With ``stop_at_rest`` the event also ends once no particle is faster than
+    The arguments are the named structures of :mod:`~landlab_sphflow.layout`. With
+    ``clock.stop_at_rest`` the event also ends once no particle is faster than
     ``physics[REST_SPEED]``, or once the kinetic energy of the mass has fallen to
     ``physics[STOP_KINETIC]`` times its peak over the event (the mass is then frozen at
     rest); otherwise a mass at rest keeps being stepped, held exactly by the friction
-    clamp. ``kinetic`` holds ``[peak, now]`` of that energy (m**5/s**2) across calls. Expects the rates of the current state
-    to be evaluated (``dt`` is the stable step they gave). Returns
-    ``(t, dt, steps, outflow, at_rest, partners, reverse, n, next_id)``, ``at_rest`` true
-    when every particle rests, ``partners, reverse`` the pair-list arrays (new ones if they
-    grew), ``n`` and ``next_id`` the particle count and next free id after the splits of
-    :mod:`.splitting` (the arrays have room for ``law[MAX_PARTICLES]``); ``dt``
-    is NaN if a particle position became non-finite (the state is then left as it is).
-    A step faster than ``physics[SPEED_LIMIT]`` or that leaves a step below
-    ``physics[DT_FLOOR]`` ends the call too.
-    With ``entrainment_coefficient`` > 0 the particles erode the bed after each drift
-    (:func:`~landlab_sphflow.sph.entrainment.entrain`), booked per node in ``eroded_volume``.
+    clamp. ``accumulators.kinetic`` holds ``[peak, now]`` of that energy (m**5/s**2)
+    across calls. Expects the rates of the current state to be evaluated (``clock.dt`` is
+    the stable step they gave). Returns ``(t, dt, steps, outflow, at_rest, lists, n,
+    next_id)``: ``at_rest`` true when every particle rests, ``lists`` the pair lists (new
+    arrays if they grew), ``n`` and ``next_id`` the particle count and next free id after
+    the splits of :mod:`.splitting` (the arrays have room for ``law[MAX_PARTICLES]``);
+    ``dt`` is NaN if a particle position became non-finite (the state is then left as it
+    is). A step faster than ``physics[SPEED_LIMIT]`` or that leaves a step below
+    ``physics[DT_FLOOR]`` ends the call too. With ``erosion.coefficient`` > 0 the particles
+    erode the bed after each drift (:func:`~landlab_sphflow.sph.entrainment.entrain`).
     """
+    fields, status = particles.fields, particles.status
+    physics, law = parameters.physics, parameters.law
+    rheo_kind, rheo = parameters.rheo_kind, parameters.rheo
+    kind, geometry = terrain.kind, terrain.geometry
+    kinetic = accumulators.kinetic
+    t, dt = clock.t, clock.dt
     outflow = 0.0
     steps = 0
     at_rest = False
-    cell = min(geometry[2], geometry[3])
-    while steps < max_steps and t < t_end:
-        step = min(dt, t_end - t)
+    cell = min(geometry[DX], geometry[DY])
+    while steps < clock.max_steps and t < clock.t_end:
+        step = min(dt, clock.t_end - t)
         kick_and_drift(fields, status, n, step, physics, rheo_kind, rheo)
         removed, invalid = apply_boundaries(fields, status, n, kind, geometry)
         outflow += removed
         if invalid > 0:
-            return t, np.nan, steps, outflow, False, partners, reverse, n, next_id
-        if entrainment_coefficient > 0.0:
-            entrain(fields, status, n, kind, geometry, step, entrainment_coefficient,
-                    erodible_volume, eroded_volume)
+            return t, np.nan, steps, outflow, False, lists, n, next_id
+        if erosion.coefficient > 0.0:
+            entrain(fields, status, n, kind, geometry, step, erosion.coefficient,
+                    erosion.erodible_volume, erosion.eroded_volume)
         if steps % SORT_INTERVAL == 0:
-            sort_by_cell(fields, status, n, SUPPORT * law[ELL0], cell_of, order, count)
-        partners, reverse = evaluate_rates(
-            fields, by_cell, status, n, cell_of, order, source, mirror, count, start,
-            partners, reverse_start, reverse, kind, wall_distance, surfaces, geometry, physics,
-            law, rheo_kind, rheo, stress, step)
+            sort_by_cell(fields, status, n, SUPPORT * law[ELL0], particles.cell_of,
+                         particles.order, lists.count)
+        lists = evaluate_rates(particles, n, lists, terrain, parameters, step)
         dt, fastest = finish_step(fields, status, n, 0.5 * step, physics, rheo_kind, rheo,
                                   law, geometry)
         t += step
         steps += 1
-        observe(fields, status, n, kind, geometry, t, physics[THRESHOLD], acc_volume,
-                acc_momentum, acc_weights, peak_depth, peak_speed, peak_flux, arrival, touched)
-        kinetic[1] = kinetic_energy_total(fields, status, n)
-        kinetic[0] = max(kinetic[0], kinetic[1])
-        if stop_at_rest and (fastest <= physics[REST_SPEED]
-                             or kinetic[1] <= physics[STOP_KINETIC] * kinetic[0]):
+        observe(fields, status, n, terrain, t, physics[THRESHOLD], accumulators)
+        kinetic[KINETIC_NOW] = kinetic_energy_total(fields, status, n)
+        kinetic[KINETIC_PEAK] = max(kinetic[KINETIC_PEAK], kinetic[KINETIC_NOW])
+        if clock.stop_at_rest and (
+                fastest <= physics[REST_SPEED]
+                or kinetic[KINETIC_NOW] <= physics[STOP_KINETIC] * kinetic[KINETIC_PEAK]):
             freeze(fields, status, n, physics[G])
             fastest = 0.0
         at_rest = fastest == 0.0
-        if (stop_at_rest and at_rest) or not np.isfinite(dt):
+        if (clock.stop_at_rest and at_rest) or not np.isfinite(dt):
             break
         if fastest > physics[SPEED_LIMIT] or dt < physics[DT_FLOOR]:
             break  # a limit of the driver (landlab_sphflow.guards), which tells the cause
         n_before = n
-        n, next_id = split_particles(fields, status, n, kind, surfaces, geometry, law,
+        n, next_id = split_particles(fields, status, n, kind, terrain.surfaces, geometry, law,
                                      physics, next_id)
         for d in range(n_before, n):  # a family shares its step: the daughters' is smaller
             dt = min(dt, particle_time_step(fields, d, physics, cell))
-    return t, dt, steps, outflow, at_rest, partners, reverse, n, next_id
+    return t, dt, steps, outflow, at_rest, lists, n, next_id

@@ -15,6 +15,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..layout import COL_HI, COL_LO, DX, DY, ROW_HI, ROW_LO, X0, Y0
+
 from ..particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y, ZX, ZY
 from ..terrain import WALL
 from .boundaries import node_of
@@ -32,16 +34,16 @@ FOOTPRINT_NODES = (2 * int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 2) ** 2
 @njit(cache=True, inline="always")
 def footprint(fields, i, geometry):
     """Window of nodes and smoothing length over which particle ``i`` is mapped."""
-    cell = min(geometry[2], geometry[3])
+    cell = min(geometry[DX], geometry[DY])
     ell = SMOOTHING_RATIO * math.sqrt(fields[VOL, i] / fields[H, i])
     ell = min(max(ell, MIN_FOOTPRINT * cell), MAX_FOOTPRINT * cell)
     reach = SUPPORT * ell
     x = fields[X, i]
     y = fields[Y, i]
-    col_lo = int(math.ceil((x - reach - geometry[0]) / geometry[2]))
-    col_hi = int(math.floor((x + reach - geometry[0]) / geometry[2]))
-    row_lo = int(math.ceil((y - reach - geometry[1]) / geometry[3]))
-    row_hi = int(math.floor((y + reach - geometry[1]) / geometry[3]))
+    col_lo = int(math.ceil((x - reach - geometry[X0]) / geometry[DX]))
+    col_hi = int(math.floor((x + reach - geometry[X0]) / geometry[DX]))
+    row_lo = int(math.ceil((y - reach - geometry[Y0]) / geometry[DY]))
+    row_hi = int(math.floor((y + reach - geometry[Y0]) / geometry[DY]))
     return row_lo, row_hi, col_lo, col_hi, ell
 
 
@@ -52,14 +54,14 @@ def node_weight(kind, geometry, x, y, row, col, inv_support, w_norm):
     n_rows, n_cols = kind.shape
     if row < 0 or row >= n_rows or col < 0 or col >= n_cols or kind[row, col] == WALL:
         return 0.0
-    r = magnitude(geometry[0] + col * geometry[2] - x, geometry[1] + row * geometry[3] - y)
+    r = magnitude(geometry[X0] + col * geometry[DX] - x, geometry[Y0] + row * geometry[DY] - y)
     return kernel_w_from(r, inv_support, w_norm)
 
 
 @njit(cache=True, inline="always")
 def covers_one_cell(fields, i, geometry):
     """True if particle i covers no more than one cell (V/h <= cell area)."""
-    return fields[VOL, i] <= fields[H, i] * geometry[2] * geometry[3]
+    return fields[VOL, i] <= fields[H, i] * geometry[DX] * geometry[DY]
 
 
 @njit(cache=True, inline="always")
@@ -83,8 +85,8 @@ def spread_bilinear(fields, i, kind, geometry, value, volume, momentum):
     node by node: a shared per-node helper with bounds tests ran 3x slower.)
     """
     n_rows, n_cols = kind.shape
-    fx = (fields[X, i] - geometry[0]) / geometry[2]
-    fy = (fields[Y, i] - geometry[1]) / geometry[3]
+    fx = (fields[X, i] - geometry[X0]) / geometry[DX]
+    fy = (fields[Y, i] - geometry[Y0]) / geometry[DY]
     col = min(max(int(math.floor(fx)), 0), n_cols - 2)
     row = min(max(int(math.floor(fy)), 0), n_rows - 2)
     tx = fx - col
@@ -181,30 +183,33 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum, weights):
     if x_lo > x_hi:
         return 0, -1, 0, -1
     margin = int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 1
-    col_lo = max(int(math.floor((x_lo - geometry[0]) / geometry[2])) - margin, 0)
-    col_hi = min(int(math.floor((x_hi - geometry[0]) / geometry[2])) + margin, n_cols - 1)
-    row_lo = max(int(math.floor((y_lo - geometry[1]) / geometry[3])) - margin, 0)
-    row_hi = min(int(math.floor((y_hi - geometry[1]) / geometry[3])) + margin, n_rows - 1)
+    col_lo = max(int(math.floor((x_lo - geometry[X0]) / geometry[DX])) - margin, 0)
+    col_hi = min(int(math.floor((x_hi - geometry[X0]) / geometry[DX])) + margin, n_cols - 1)
+    row_lo = max(int(math.floor((y_lo - geometry[Y0]) / geometry[DY])) - margin, 0)
+    row_hi = min(int(math.floor((y_hi - geometry[Y0]) / geometry[DY])) + margin, n_rows - 1)
     return row_lo, row_hi, col_lo, col_hi
 
 
 @njit(cache=True)
-def observe(fields, status, n, kind, geometry, t, threshold, volume, momentum, weights,
-            peak_depth, peak_speed, peak_flux, arrival, touched):
+def observe(fields, status, n, terrain, t, threshold, accumulators):
     """Update peak depth, peak speed, peak momentum flux and arrival time at the flow's nodes.
 
     A node is reached when its depth exceeds ``threshold``; peak speed and momentum flux
-    h v**2 are recorded only while it is. ``volume`` and ``momentum`` are scratch arrays
-    that are zero on entry and left zero on exit; ``weights`` is scratch for
-    :func:`spread_kernel`. Only the window of nodes around the particles is visited, so
-    the work follows the flow, not the raster; ``touched``
-    (``[row_lo, row_hi, col_lo, col_hi]``) grows to cover every window visited.
+    h v**2 are recorded only while it is (``terrain``, ``accumulators``: see
+    :mod:`~landlab_sphflow.layout`; their scratch volume and momentum are zero on entry and
+    left zero on exit). Only the window of nodes around the particles is visited, so the
+    work follows the flow, not the raster; ``accumulators.touched`` grows to cover every
+    window visited.
     """
+    kind, geometry = terrain.kind, terrain.geometry
+    volume, momentum = accumulators.volume, accumulators.momentum
+    peak_depth, peak_speed = accumulators.peak_depth, accumulators.peak_speed
+    peak_flux, arrival = accumulators.peak_flux, accumulators.arrival
     row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry, volume,
-                                                momentum, weights)
-    grow_window(touched, row_lo, row_hi, col_lo, col_hi)
+                                                momentum, accumulators.weights)
+    grow_window(accumulators.touched, row_lo, row_hi, col_lo, col_hi)
     n_cols = kind.shape[1]
-    area = geometry[2] * geometry[3]
+    area = geometry[DX] * geometry[DY]
     for row in range(row_lo, row_hi + 1):
         for node in range(row * n_cols + col_lo, row * n_cols + col_hi + 1):
             if volume[node] == 0.0:
@@ -227,37 +232,40 @@ def grow_window(window, row_lo, row_hi, col_lo, col_hi):
     the given one (ignored if empty)."""
     if row_lo > row_hi or col_lo > col_hi:
         return
-    if window[0] > window[1]:
-        window[0], window[1], window[2], window[3] = row_lo, row_hi, col_lo, col_hi
+    if window[ROW_LO] > window[ROW_HI]:
+        window[ROW_LO], window[ROW_HI], window[COL_LO], window[COL_HI] = (row_lo, row_hi,
+                                                                          col_lo, col_hi)
         return
-    window[0] = min(window[0], row_lo)
-    window[1] = max(window[1], row_hi)
-    window[2] = min(window[2], col_lo)
-    window[3] = max(window[3], col_hi)
+    window[ROW_LO] = min(window[ROW_LO], row_lo)
+    window[ROW_HI] = max(window[ROW_HI], row_hi)
+    window[COL_LO] = min(window[COL_LO], col_lo)
+    window[COL_HI] = max(window[COL_HI], col_hi)
 
 
-def window_depth_and_speed(fields, status, n, kind, geometry, reached, volume, momentum,
-                           weights, resting_only=False, whole=False):
+def window_depth_and_speed(fields, status, n, terrain, accumulators, resting_only=False,
+                           whole=False):
     """Mapped flow depth (m) and speed (m/s) over the window of nodes reached, as 2D arrays.
 
-    ``reached`` (``[row_lo, row_hi, col_lo, col_hi]``) is grown first to cover the nodes the
-    particles reach now; ``whole`` maps over the whole grid instead. ``volume`` and
-    ``momentum`` are flat scratch arrays, zero on entry and left zero (``weights``: see
-    :func:`spread_kernel`). ``resting_only`` maps the resting particles alone (the others
-    are marked removed in a copy of ``status``: one compiled mapping serves both). Returns
-    ``(rows, cols, depth, speed)`` with ``rows`` and ``cols`` the window's slices.
+    ``accumulators.touched``, the window reached, is grown first to cover the nodes the
+    particles reach now; ``whole`` maps over the whole grid instead (its scratch volume
+    and momentum are zero on entry and left zero). ``resting_only`` maps the resting
+    particles alone (the others are marked removed in a copy of ``status``: one compiled
+    mapping serves both). Returns ``(rows, cols, depth, speed)`` with ``rows`` and
+    ``cols`` the window's slices.
     """
+    kind, geometry, reached = terrain.kind, terrain.geometry, accumulators.touched
+    volume, momentum = accumulators.volume, accumulators.momentum
     if resting_only:
         resting = status[:n] == RESTING
         status = np.full(n, REMOVED, dtype=status.dtype)
         status[resting] = RESTING
     grow_window(reached, *map_volume(fields, status, n, kind, geometry, volume, momentum,
-                                     weights))
-    rows = slice(None) if whole else slice(int(reached[0]), int(reached[1]) + 1)
-    cols = slice(None) if whole else slice(int(reached[2]), int(reached[3]) + 1)
+                                     accumulators.weights))
+    rows = slice(None) if whole else slice(int(reached[ROW_LO]), int(reached[ROW_HI]) + 1)
+    cols = slice(None) if whole else slice(int(reached[COL_LO]), int(reached[COL_HI]) + 1)
     v = volume.reshape(kind.shape)[rows, cols]
     m = momentum.reshape(kind.shape)[rows, cols]
-    depth = v / (geometry[2] * geometry[3])
+    depth = v / (geometry[DX] * geometry[DY])
     speed = np.divide(m, v, out=np.zeros_like(v), where=v > 0.0)
     v[:] = 0.0
     m[:] = 0.0

@@ -25,6 +25,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..layout import CELLS_X0, CELLS_Y0, CELL_COLUMNS, CELL_HEIGHT, CELL_ROWS, CELL_WIDTH
+
 from ..particles import CCHANGES, CELL, CGNORM, CINVS, CWNORM, REMOVED, X, Y
 from .kernels import kernel_constants
 
@@ -51,6 +53,7 @@ def bin_particles(x, y, status, n, cell_size, cell_of, order):
 
     Cells are ``cell_size`` tall and ``cell_size / COLUMNS_PER_CELL_HEIGHT`` wide. Returns
     ``(grid, cell_start)`` with ``grid = [x_min, y_min, height, n_cols, n_rows, width]``
+    (``layout.CELLS_X0`` .. ``CELL_WIDTH``)
     (both sizes doubled as often as ``MAX_CELLS_PER_PARTICLE`` needs); ``cell_of[i]`` is
     set to the cell of particle ``i`` (-1 for removed ones) and ``order`` to the particle
     indices by cell.
@@ -101,12 +104,13 @@ def search_window(x, y, radius, grid):
 
     An empty window has ``row_lo > row_hi`` (callers index ``cell_start`` only inside it).
     """
-    n_cols = int(grid[3])
-    n_rows = int(grid[4])
-    col_lo = max(int(math.floor((x - radius - grid[0]) / grid[5])), 0)
-    col_hi = min(int(math.floor((x + radius - grid[0]) / grid[5])), n_cols - 1)
-    row_lo = max(int(math.floor((y - radius - grid[1]) / grid[2])), 0)
-    row_hi = min(int(math.floor((y + radius - grid[1]) / grid[2])), n_rows - 1)
+    n_cols = int(grid[CELL_COLUMNS])
+    n_rows = int(grid[CELL_ROWS])
+    col_lo = max(int(math.floor((x - radius - grid[CELLS_X0]) / grid[CELL_WIDTH])), 0)
+    col_hi = min(int(math.floor((x + radius - grid[CELLS_X0]) / grid[CELL_WIDTH])), n_cols - 1)
+    row_lo = max(int(math.floor((y - radius - grid[CELLS_Y0]) / grid[CELL_HEIGHT])), 0)
+    row_hi = min(int(math.floor((y + radius - grid[CELLS_Y0]) / grid[CELL_HEIGHT])),
+                 n_rows - 1)
     if col_lo > col_hi or row_lo > row_hi:
         return 0, -1, 0, -1
     return row_lo, row_hi, col_lo, col_hi

@@ -130,11 +130,14 @@ def signal_speed(c_i, c_j, vr, inv_r):
 
 
 @njit(cache=True, inline="always")
-def stress_pair(sxx_i, sxy_i, syy_i, sxx_j, sxy_j, syy_j, h_i, h_j, v_j, rho, dwx, dwy):
+def stress_pair(s_i, s_j, h_i, h_j, v_j, rho, dwx, dwy):
     """Depth-averaged deviatoric stress term (1/(rho h)) div(h sigma*) (eq. 11, SPH form after 50).
 
-    Contribution of J: (V_J / rho) (sigma_I/h_I + sigma_J/h_J) . grad W_IJ.
+    Contribution of J: (V_J / rho) (sigma_I/h_I + sigma_J/h_J) . grad W_IJ; ``s_i``,
+    ``s_j`` = each one's (sigma_xx, sigma_xy, sigma_yy), (``dwx``, ``dwy``) = grad W_IJ.
     """
+    sxx_i, sxy_i, syy_i = s_i
+    sxx_j, sxy_j, syy_j = s_j
     axx = sxx_i / h_i + sxx_j / h_j
     axy = sxy_i / h_i + sxy_j / h_j
     ayy = syy_i / h_i + syy_j / h_j

@@ -33,7 +33,7 @@ from ..particles import (
 )
 from ..terrain import WALL, sample_terrain
 from .boundaries import node_of
-from .evaluation import AREA, ELL_MIN, G, HEAD, MAX_PARTICLES, SPLIT_AREA, SPLIT_GENERATIONS
+from ..layout import AREA, ELL_MIN, G, HEAD, MAX_PARTICLES, SPLIT_AREA, SPLIT_GENERATIONS
 from .rates import kinetic_energy
 
 
@@ -54,13 +54,15 @@ def lands_in_flow(kind, geometry, x, y):
 
 
 @njit(cache=True, inline="always")
-def fits(fields, i, kind, surfaces, geometry, g, head, ax, ay, bx, by, across):
-    """True if the daughters at x_I + s ``(ax, ay)`` + t ``(bx, by)`` (s = +-1; t = +-1,
+def fits(fields, i, kind, surfaces, geometry, g, head, a, b, across):
+    """True if the daughters at x_I + s ``a`` + t ``b`` (offsets (x, y); s = +-1; t = +-1,
     or only 0 unless ``across``) all lie in flow cells and none would get more specific
     energy than ``head`` (:func:`place_daughter` keeps the parent's speed, so one placed
     higher up gains the rise)."""
     x = fields[X, i]
     y = fields[Y, i]
+    ax, ay = a
+    bx, by = b
     budget = head - fields[ENERGY, i]
     for s in (-1.0, 1.0):
         for t in (-1.0, 1.0):
@@ -125,9 +127,10 @@ def split_particles(fields, status, n, kind, surfaces, geometry, law, physics, n
         else:
             ax, ay = q, 0.0
         bx, by = ay, -ax
-        if fits(fields, i, kind, surfaces, geometry, g, head, ax, ay, bx, by, True):
+        if fits(fields, i, kind, surfaces, geometry, g, head, (ax, ay), (bx, by), True):
             parts = 4
-        elif fits(fields, i, kind, surfaces, geometry, g, head, ax, ay, bx, by, False):
+        elif fits(fields, i, kind, surfaces, geometry, g, head, (ax, ay), (bx, by),
+                  False):
             parts = 2
         else:
             continue

@@ -26,6 +26,7 @@ from ..particles import (
     DUDY, DVDX, DVDY, ELL, ENERGY, H, MUEFF, PAIR_WORK, REMOVED, SXX, SXY, SYY, VOL, VX,
     VX_STAGE, VY, VY_STAGE, X, Y, ZX, ZY,
 )
+from ..layout import CELL_COLUMNS, VISCOSITY, YIELD_STRESS
 from .boundaries import sync_ghosts
 from .kernels import SUPPORT, kernel_constants
 from .neighbours import copy_rows_by_cell, search_window
@@ -50,9 +51,9 @@ STRESS_ROWS_BY_CELL = np.array([CSXX, CSXY, CSYY])
 def largest_viscosity(stress):
     """The bound on the effective viscosity mu_eff of eq. (22) as regularised, (1 + F) mu
     (mu alone without a yield stress)."""
-    if stress[0] > 0.0:
-        return (1.0 + BINGHAM_RATE_FLOOR_FACTOR) * max(stress[1], 1e-12)
-    return stress[1]
+    if stress[YIELD_STRESS] > 0.0:
+        return (1.0 + BINGHAM_RATE_FLOOR_FACTOR) * max(stress[VISCOSITY], 1e-12)
+    return stress[VISCOSITY]
 
 
 @njit(cache=True, inline="always")
@@ -67,27 +68,30 @@ def stage_count(ratio):
 
 
 @njit(cache=True, inline="always")
-def gradient_pair(dx, dy, r, inv_support_i, gradient_norm_i, inv_support_j, gradient_norm_j,
-                  du, dv, volume_j):
+def gradient_pair(dx, dy, r, kernel_i, kernel_j, du, dv, volume_j):
     """Contribution of J to h_I grad v_I: V_J (v_J - v_I) (x) grad W_IJ, as (du/dx, du/dy,
-    dv/dx, dv/dy); ``du, dv`` = v_J - v_I (eq. 24's rate of deformation from it)."""
-    s = volume_j * symmetric_gradient_factor(r, inv_support_i, gradient_norm_i,
-                                             inv_support_j, gradient_norm_j)
+    dv/dx, dv/dy); ``du, dv`` = v_J - v_I (eq. 24's rate of deformation from it), ``kernel_i``
+    and ``kernel_j`` each one's (1/support, gradient factor)."""
+    s = volume_j * symmetric_gradient_factor(r, kernel_i[0], kernel_i[1], kernel_j[0],
+                                             kernel_j[1])
     return du * s * dx, du * s * dy, dv * s * dx, dv * s * dy
 
 
 @njit(cache=True, inline="always")
-def own_gradient_run(x, y, vx, vy, volume, inv_support, gradient_norm, x_i, y_i, vx_i, vy_i,
-                     inv_support_i, gradient_norm_i, reach2):
-    """h_I grad v_I summed over one run of cell-ordered candidates within the support of I."""
+def own_gradient_run(run, particle_i, kernel_i, reach2):
+    """h_I grad v_I summed over one run of cell-ordered candidates within the support of I:
+    ``run`` = their (x, y, v_x, v_y, V, 1/support, gradient factor), ``particle_i`` = I's
+    (x, y, v_x, v_y), ``kernel_i`` its (1/support, gradient factor)."""
+    x, y, vx, vy, volume, inv_support, gradient_norm = run
+    x_i, y_i, vx_i, vy_i = particle_i
     a = 0.0
     b = 0.0
     e = 0.0
     f = 0.0
     for k in range(len(x)):
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
-        ga, gb, ge, gf = gradient_pair(dx, dy, math.sqrt(r2), inv_support_i, gradient_norm_i,
-                                       inv_support[k], gradient_norm[k], vx[k] - vx_i,
+        ga, gb, ge, gf = gradient_pair(dx, dy, math.sqrt(r2), kernel_i,
+                                       (inv_support[k], gradient_norm[k]), vx[k] - vx_i,
                                        vy[k] - vy_i, volume[k])
         inside = r2 < reach2
         a += ga if inside else 0.0
@@ -101,7 +105,7 @@ def own_gradient_run(x, y, vx, vy, volume, inv_support, gradient_norm, x_i, y_i,
 def velocity_gradient(n, fields, by_cell, status, cell_start, grid, reverse_start, reverse):
     """grad v_I = (1/h_I) sum_J V_J (v_J - v_I) (x) grad W_IJ into rows DUDX .. DVDY: the
     own support over the cell-ordered copy, then the reverse list."""
-    grid_cols = int(grid[3])
+    grid_cols = int(grid[CELL_COLUMNS])
     cx, cy, cvx, cvy, cvol = by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY], by_cell[CVOL]
     cinvs, cgnorm = by_cell[CINVS], by_cell[CGNORM]
     for i in prange(n):
@@ -124,8 +128,8 @@ def velocity_gradient(n, fields, by_cell, status, cell_start, grid, reverse_star
                                   cell_start[first], cell_start[first + grid_cols],
                                   DEPTH_BLOCK)
             ga, gb, ge, gf = own_gradient_run(
-                cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cvol[lo:hi], cinvs[lo:hi],
-                cgnorm[lo:hi], x_i, y_i, vx_i, vy_i, inv_support_i, gradient_norm_i,
+                (cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], cvol[lo:hi], cinvs[lo:hi],
+                 cgnorm[lo:hi]), (x_i, y_i, vx_i, vy_i), (inv_support_i, gradient_norm_i),
                 reach * reach)
             a += ga
             b += gb
@@ -136,8 +140,9 @@ def velocity_gradient(n, fields, by_cell, status, cell_start, grid, reverse_star
             dx, dy, r2 = separation(x_i, y_i, fields[X, j], fields[Y, j])
             inv_support_j, _, gradient_norm_j = kernel_constants(fields[ELL, j])
             ga, gb, ge, gf = gradient_pair(
-                dx, dy, math.sqrt(r2), inv_support_i, gradient_norm_i, inv_support_j,
-                gradient_norm_j, fields[VX, j] - vx_i, fields[VY, j] - vy_i, fields[VOL, j])
+                dx, dy, math.sqrt(r2), (inv_support_i, gradient_norm_i),
+                (inv_support_j, gradient_norm_j), fields[VX, j] - vx_i, fields[VY, j] - vy_i,
+                fields[VOL, j])
             a += ga
             b += gb
             e += ge
@@ -153,13 +158,13 @@ def velocity_gradient(n, fields, by_cell, status, cell_start, grid, reverse_star
 def bingham_stresses(fields, status, n, stress):
     """Depth-averaged Bingham stress of each real particle from its velocity gradient
     (eq. 22, regularised by ``BINGHAM_RATE_FLOOR_FACTOR``)."""
-    floor = stress[0] / (2.0 * BINGHAM_RATE_FLOOR_FACTOR * max(stress[1], 1e-12))
+    floor = stress[YIELD_STRESS] / (2.0 * BINGHAM_RATE_FLOOR_FACTOR * max(stress[VISCOSITY], 1e-12))
     for i in prange(n):
         if status[i] == REMOVED:
             continue
         sxx, sxy, syy, mu_eff = bingham_depth_averaged_stress(
             fields[DUDX, i], fields[DUDY, i], fields[DVDX, i], fields[DVDY, i],
-            stress[0], stress[1], max(floor, 1e-12),
+            stress[YIELD_STRESS], stress[VISCOSITY], max(floor, 1e-12),
         )
         fields[SXX, i] = sxx
         fields[SXY, i] = sxy
@@ -168,17 +173,23 @@ def bingham_stresses(fields, status, n, stress):
 
 
 @njit(cache=True, inline="always")
-def own_divergence_run(x, y, volume, h, inv_support, gradient_norm, sxx, sxy, syy, x_i, y_i,
-                       h_i, s_i, inv_support_i, gradient_norm_i, reach2, rho):
-    """The stress divergence of I summed over one run of cell-ordered candidates."""
+def own_divergence_run(run, particle_i, kernel_i, reach2, rho):
+    """The stress divergence of I summed over one run of cell-ordered candidates: ``run`` =
+    their (x, y, V, h, 1/support, gradient factor, sigma_xx, sigma_xy, sigma_yy),
+    ``particle_i`` = I's (x, y, h, sigma_xx, sigma_xy, sigma_yy), ``kernel_i`` its
+    (1/support, gradient factor)."""
+    x, y, volume, h, inv_support, gradient_norm, sxx, sxy, syy = run
+    x_i, y_i, h_i, sxx_i, sxy_i, syy_i = particle_i
+    s_i = (sxx_i, sxy_i, syy_i)
+    inv_support_i, gradient_norm_i = kernel_i
     ax = 0.0
     ay = 0.0
     for k in range(len(x)):
         dx, dy, r2 = separation(x_i, y_i, x[k], y[k])
         g = symmetric_gradient_factor(math.sqrt(r2), inv_support_i, gradient_norm_i,
                                       inv_support[k], gradient_norm[k])
-        sx, sy = stress_pair(s_i[0], s_i[1], s_i[2], sxx[k], sxy[k], syy[k], h_i, h[k],
-                             volume[k], rho, g * dx, g * dy)
+        sx, sy = stress_pair(s_i, (sxx[k], sxy[k], syy[k]), h_i, h[k], volume[k], rho, g * dx,
+                             g * dy)
         inside = r2 < reach2
         ax += sx if inside else 0.0
         ay += sy if inside else 0.0
@@ -190,7 +201,7 @@ def stress_divergence(n, fields, by_cell, status, cell_start, grid, reverse_star
                       rho):
     """(1/(rho h)) div(h sigma*) of each real particle (eq. 11, SPH form after eq. 50) into
     rows AX_STRESS, AY_STRESS: the own support, then the reverse list."""
-    grid_cols = int(grid[3])
+    grid_cols = int(grid[CELL_COLUMNS])
     cx, cy, cvol, ch = by_cell[CX], by_cell[CY], by_cell[CVOL], by_cell[CH]
     cinvs, cgnorm = by_cell[CINVS], by_cell[CGNORM]
     csxx, csxy, csyy = by_cell[CSXX], by_cell[CSXY], by_cell[CSYY]
@@ -212,9 +223,9 @@ def stress_divergence(n, fields, by_cell, status, cell_start, grid, reverse_star
                                   cell_start[first], cell_start[first + grid_cols],
                                   DEPTH_BLOCK)
             px, py = own_divergence_run(
-                cx[lo:hi], cy[lo:hi], cvol[lo:hi], ch[lo:hi], cinvs[lo:hi], cgnorm[lo:hi],
-                csxx[lo:hi], csxy[lo:hi], csyy[lo:hi], x_i, y_i, h_i, s_i, inv_support_i,
-                gradient_norm_i, reach * reach, rho)
+                (cx[lo:hi], cy[lo:hi], cvol[lo:hi], ch[lo:hi], cinvs[lo:hi], cgnorm[lo:hi],
+                 csxx[lo:hi], csxy[lo:hi], csyy[lo:hi]), (x_i, y_i, h_i) + s_i,
+                (inv_support_i, gradient_norm_i), reach * reach, rho)
             ax += px
             ay += py
         for k in range(reverse_start[i], reverse_start[i + 1]):
@@ -223,9 +234,8 @@ def stress_divergence(n, fields, by_cell, status, cell_start, grid, reverse_star
             inv_support_j, _, gradient_norm_j = kernel_constants(fields[ELL, j])
             g = symmetric_gradient_factor(math.sqrt(r2), inv_support_i, gradient_norm_i,
                                           inv_support_j, gradient_norm_j)
-            px, py = stress_pair(s_i[0], s_i[1], s_i[2], fields[SXX, j], fields[SXY, j],
-                                 fields[SYY, j], h_i, fields[H, j], fields[VOL, j], rho,
-                                 g * dx, g * dy)
+            px, py = stress_pair(s_i, (fields[SXX, j], fields[SXY, j], fields[SYY, j]), h_i,
+                                 fields[H, j], fields[VOL, j], rho, g * dx, g * dy)
             ax += px
             ay += py
         fields[AX_STRESS, i] = ax
@@ -283,16 +293,23 @@ def explicit_viscous_bound(fields, status, n, stress, rho):
 
 
 @njit(cache=True)
-def stress_update(fields, by_cell, status, n, n_total, ghosts, cells, lists, stress, rho, dt):
+def stress_update(particles, n, n_total, cells, lists, stress, rho, dt):
     """Change the velocities by the in-plane stress over ``dt`` (RKL1, positions fixed).
 
-    ``ghosts`` = (source, mirror) of the mirror ghosts in columns ``[n, n_total)``;
-    ``cells`` = (order, cell_start, grid) of the step's binning; ``lists`` = (reverse_start,
-    reverse). Books the change of kinetic energy as pair work. Returns the stages taken.
+    ``particles`` and ``lists``: see :mod:`~landlab_sphflow.layout` (mirror ghosts in
+    columns ``[n, n_total)``); ``cells`` = ``(cell_start, grid)`` of the step's binning.
+    Books the change of kinetic energy as pair work. Returns the stages taken: none with
+    ``stress`` None (the law has no in-plane stress: the branch is pruned at compile
+    time, so no stress pass is compiled) or ``dt = 0``.
     """
-    source, mirror = ghosts
-    order, cell_start, grid = cells
-    reverse_start, reverse = lists
+    if stress is None:
+        return 0
+    if dt <= 0.0:
+        return 0
+    fields, status, by_cell = particles.fields, particles.status, particles.by_cell
+    source, mirror, order = particles.ghost_source, particles.ghost_mirror, particles.order
+    cell_start, grid = cells
+    reverse_start, reverse = lists.reverse_start, lists.reverse
     stages = stage_count(dt / explicit_viscous_bound(fields, status, n, stress, rho))
     step = 2.0 * dt / (stages * stages + stages)
     binned = cell_start[-1]
