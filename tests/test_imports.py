@@ -12,9 +12,10 @@ ROOT = Path(__file__).resolve().parent.parent / PACKAGE
 
 ENGINE = f"{PACKAGE}.sph"
 ENGINE_MAY_IMPORT = (ENGINE, f"{PACKAGE}.particles", f"{PACKAGE}.rheology",
-                     f"{PACKAGE}.terrain")
+                     f"{PACKAGE}.terrain", f"{PACKAGE}.layout")
 """What a module of ``sph/`` may import from the package: ``sph/`` itself (its kernels
-included), the particle layout, the basal laws and the terrain."""
+included), the particle layout, the basal laws, the terrain and ``layout`` (the offsets and
+named structures of what the engine is passed; it imports nothing of the package)."""
 
 
 
