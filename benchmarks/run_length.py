@@ -38,13 +38,13 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
         for a in range(0, len(x) - run, STRIDE):
             b = a + run
             if kind == 0:
-                h, one_sided = own_depth_run((x[a:b], y[a:b], a_row[a:b]),
-                                             (a_row[a:b], b_row[a:b], a_row[a:b]),
-                                             (0.5, 0.5), (0.5, 0.3), 0.25)
+                h, one_sided = own_depth_run(x[a:b], y[a:b], a_row[a:b], a_row[a:b],
+                                             b_row[a:b], a_row[a:b], 0.5, 0.5, 0.5, 0.3,
+                                             0.25)
                 acc += h + one_sided
             elif kind == 3:
-                h, _ = own_depth_run((x[a:b], y[a:b], a_row[a:b]), None, (0.5, 0.5),
-                                     (0.5, 0.3), 0.25)
+                h, _ = own_depth_run(x[a:b], y[a:b], a_row[a:b], None, None, None, 0.5, 0.5,
+                                     0.5, 0.3, 0.25)
                 acc += h
             elif kind == 1:
                 g = own_gradient_run((x[a:b], y[a:b], a_row[a:b], a_row[a:b], a_row[a:b],

@@ -22,30 +22,30 @@ from .simd import DEPTH_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, whole_blocks
 
 
 @njit(cache=True, inline="always")
-def own_depth_run(run, lengths, position_i, kernel_i, reach2):
-    """Over one contiguous run of cell-ordered candidates (``run`` = their x, y, V): sum
-    V_J W_IJ of those within the support of I (at ``position_i``, kernel constants
-    ``kernel_i`` = (1/support, W factor), ``reach2`` its radius squared), and how many of
-    them are one-sided (beyond their own support). Branch-free, so it runs in SIMD lanes.
+def own_depth_run(x, y, volume, ell, inv_support, w_norm, x_i, y_i, inv_support_i, w_norm_i,
+                  reach2):
+    """Over one contiguous run of cell-ordered candidates (their x, y, V): sum V_J W_IJ of
+    those within the support of I (at ``x_i, y_i``, kernel constants ``inv_support_i,
+    w_norm_i``, ``reach2`` its radius squared), and how many of them are one-sided (beyond
+    their own support). Branch-free, so it runs in SIMD lanes.
 
-    ``lengths`` = the candidates' (ell, 1/support, W factor), or None: every candidate of
+    ``ell, inv_support, w_norm`` (the candidates' kernel lengths) None: every candidate of
     the run shares the smoothing length of I (see
     :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`), so W_IJ = W(r, l_I),
     bit for bit, and none is one-sided: one kernel a candidate and half the rows read (the
-    branch is pruned at compile time, so this is a second loop).
+    branch is pruned at compile time, so this is a second loop). Its arguments stay
+    positional: with the run passed as a tuple of arrays, the loop compiled in a process
+    and the copy numba caches differed in the last bit of the depth
+    (``tests/test_cache_reproducible.py``).
     """
-    x, y, volume = run
-    x_i, y_i = position_i
-    inv_support_i, w_norm_i = kernel_i
     acc = 0.0
     one_sided = 0
     for k in range(len(x)):
         _, _, r2 = separation(x_i, y_i, x[k], y[k])
         inside = r2 < reach2
-        if lengths is None:
+        if ell is None:
             w = volume[k] * kernel_w_from(math.sqrt(r2), inv_support_i, w_norm_i)
         else:
-            ell, inv_support, w_norm = lengths
             w = volume[k] * symmetric_w(math.sqrt(r2), inv_support_i, w_norm_i,
                                         inv_support[k], w_norm[k])
             reach_k = SUPPORT * ell[k]
@@ -169,15 +169,14 @@ def depth_and_partners(particles, n_real, n_total, cells, lists):
             b = cell_start[first + col_hi + 1]
             lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
                                   DEPTH_BLOCK)
-            run = (cx[lo:hi], cy[lo:hi], cvol[lo:hi])
             if shares_smoothing_length(cell, changes, a, b, cell[m]):
-                summed, _ = own_depth_run(run, None, (x_i, y_i), (inv_support_i, w_norm_i),
-                                          reach2)
+                summed, _ = own_depth_run(cx[lo:hi], cy[lo:hi], cvol[lo:hi], None, None, None,
+                                          x_i, y_i, inv_support_i, w_norm_i, reach2)
                 acc += summed
                 continue
             summed, n_one_sided = own_depth_run(
-                run, (cell[lo:hi], cinvs[lo:hi], cwnorm[lo:hi]), (x_i, y_i),
-                (inv_support_i, w_norm_i), reach2)
+                cx[lo:hi], cy[lo:hi], cvol[lo:hi], cell[lo:hi], cinvs[lo:hi], cwnorm[lo:hi],
+                x_i, y_i, inv_support_i, w_norm_i, reach2)
             acc += summed
             if n_one_sided > 0:  # rare: a wide particle next to narrow ones
                 listed, real = list_one_sided_run(
