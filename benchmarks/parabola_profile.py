@@ -21,17 +21,21 @@ import time
 
 import numba
 import numpy as np
-from numba import njit
 from landlab import RasterModelGrid
+from numba import njit
+from parabola_vs_avaframe import (
+    RELEASE_X,
+    RELEASE_Y,
+    TAN_DELTA,
+    parabola,
+    release_thickness,
+    warm_up,
+)
+from profile_step import stages, time_stages
 
 from landlab_sphflow import Frictional, SPHRunout
-from landlab_sphflow.particles import ELL, H, REMOVED, VX, VY, X, Y
+from landlab_sphflow.particles import ELL, REMOVED, VX, VY, H, X, Y
 from landlab_sphflow.sph.neighbours import bin_particles, search_window
-
-from profile_step import stages, time_stages
-from parabola_vs_avaframe import (
-    RELEASE_X, RELEASE_Y, TAN_DELTA, parabola, release_thickness, warm_up,
-)
 
 AVAFRAME_PARTICLES = 16547
 

@@ -16,21 +16,24 @@ import time
 import numba
 import numpy as np
 from numba import njit
+from throughput import case
 
 from landlab_sphflow.layout import SELF_DEPTH, Accumulators
-from landlab_sphflow.sph.mapping import observe
 from landlab_sphflow.particles import ELL, REMOVED, X, Y
 from landlab_sphflow.rheology import FRICTIONAL
 from landlab_sphflow.sph import evaluation as ev
 from landlab_sphflow.sph import integrator as eng
 from landlab_sphflow.sph.boundaries import apply_boundaries, make_ghosts
-from landlab_sphflow.sph.kernels import SUPPORT
-from landlab_sphflow.sph.neighbours import (
-    bin_particles, copy_rows_by_cell, partner_capacity, reverse_partners, search_window,
-)
 from landlab_sphflow.sph.depth import depth_and_partners, relist_outgrown
-
-from throughput import case
+from landlab_sphflow.sph.kernels import SUPPORT
+from landlab_sphflow.sph.mapping import observe
+from landlab_sphflow.sph.neighbours import (
+    bin_particles,
+    copy_rows_by_cell,
+    partner_capacity,
+    reverse_partners,
+    search_window,
+)
 
 REPEATS = 20
 

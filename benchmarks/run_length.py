@@ -19,12 +19,15 @@ import numpy as np
 from numba import njit
 
 from landlab_sphflow.particles import N_FIELDS
-from landlab_sphflow.sph.evaluation import own_forces_run
 from landlab_sphflow.sph.depth import own_depth_run
-from landlab_sphflow.sph.viscous import own_gradient_run
+from landlab_sphflow.sph.evaluation import own_forces_run
 from landlab_sphflow.sph.simd import (
-    DEPTH_BLOCK, FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH,
+    DEPTH_BLOCK,
+    FORCE_BLOCK,
+    PAIR_ERROR_MODEL,
+    PAIR_FASTMATH,
 )
+from landlab_sphflow.sph.viscous import own_gradient_run
 
 STRIDE = 37  # run starts, so that runs do not line up with cache lines the same way
 REPEATS = 200

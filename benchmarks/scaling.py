@@ -28,7 +28,6 @@ def measure(n_particles, threads):
     """One case in this process; prints a JSON line."""
     import numba
     import numpy as np
-
     from throughput import case
 
     numba.set_num_threads(threads)

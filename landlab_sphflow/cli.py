@@ -192,7 +192,11 @@ def hazard(args, out=None):
     """The ``hazard`` subcommand; returns the exit status (prints to ``out``, default stdout)."""
     out = sys.stdout if out is None else out
     from .hazard.config import (
-        EXAMPLE_CONFIG, complete_units, load_config, run_config, summary_lines,
+        EXAMPLE_CONFIG,
+        complete_units,
+        load_config,
+        run_config,
+        summary_lines,
     )
 
     if args.example:

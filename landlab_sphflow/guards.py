@@ -27,13 +27,13 @@ import math
 import numpy as np
 from numba import njit
 
-from .particles import AX, AY, GN, H, HWREL, P1, REMOVED, VX, VY, X, XOLD, Y, YOLD
-from .rheology import FRICTIONAL, static_resistance
 from .layout import B_FACT, DX, DY, ELL0, RHO, RHO_W
+from .particles import AX, AY, GN, HWREL, P1, REMOVED, VX, VY, XOLD, YOLD, H, X, Y
+from .rheology import FRICTIONAL, static_resistance
 from .sph.integrator import particle_time_step
-from .sph.viscous import explicit_viscous_bound, largest_viscosity, stage_count
 from .sph.rates import pore_pressure_decay
 from .sph.simd import magnitude
+from .sph.viscous import explicit_viscous_bound, largest_viscosity, stage_count
 from .terrain import WALL
 
 MAX_STRESS_STAGES = 64
@@ -180,16 +180,15 @@ def time_step_message(sim, when):
     t = sim.terrain
     i = smallest_step(s.fields, s.status, s.n, sim.physics, min(t.geometry[DX], t.geometry[DY]))
     f = s.fields
-    detail = (f"; look at topographic__elevation near that node ({_relief(t)}: an "
-              "unclosed NODATA value?)")
     return (
         f"SPHRunout: the time step fell to {sim._dt:.3g} s {when}, below its floor of "
         f"{sim.time_step_floor:.3g} s = {TIME_STEP_FLOOR:g} ell0 / v_max (ell0 = "
-        f"{sim.law[ELL0]:.3g} m, v_max = {sim.speed_limit:.3g} m/s): the run would take over "
-        f"{1.0 / max(sim._dt, 1e-300):.3g} steps per simulated second. The smallest step is that of the "
-        f"particle at {_place(sim, i)}: speed {math.hypot(f[VX, i], f[VY, i]):.3g} m/s, "
-        f"acceleration {math.hypot(f[AX, i], f[AY, i]):.3g} m/s**2, depth {f[H, i]:.3g} m"
-        f"{detail}"
+        f"{sim.law[ELL0]:.3g} m, v_max = {sim.speed_limit:.3g} m/s): the run would take "
+        f"over {1.0 / max(sim._dt, 1e-300):.3g} steps per simulated second. The smallest "
+        f"step is that of the particle at {_place(sim, i)}: speed "
+        f"{math.hypot(f[VX, i], f[VY, i]):.3g} m/s, acceleration "
+        f"{math.hypot(f[AX, i], f[AY, i]):.3g} m/s**2, depth {f[H, i]:.3g} m; look at "
+        f"topographic__elevation near that node ({_relief(t)}: an unclosed NODATA value?)"
     )
 
 

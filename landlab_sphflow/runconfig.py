@@ -15,8 +15,17 @@ import numpy as np
 
 from .analysis import DEPOSIT_THRESHOLD
 from .config_inputs import (
-    ConfigError, boolean, check_keys, file_path, load_layer, load_thickness, number,
-    read_terrain, read_toml, source_on_core, text,
+    ConfigError,
+    boolean,
+    check_keys,
+    file_path,
+    load_layer,
+    load_thickness,
+    number,
+    read_terrain,
+    read_toml,
+    source_on_core,
+    text,
 )
 from .rheology import Bingham, Frictional, Voellmy
 

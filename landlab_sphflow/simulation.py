@@ -22,17 +22,23 @@ from .guards import (
     time_step_message,
 )
 from .interrupts import check_wall_clock, deferred_signals
+from .layout import (
+    DT_FLOOR,
+    HEAD,
+    SPEED_LIMIT,
+    Accumulators,
+    Clock,
+    Erosion,
+    Parameters,
+)
 from .ledger import VolumeBalance
-from .sph.mapping import FOOTPRINT_NODES, window_depth_and_speed
-from .particles import GN, H, HWREL, P1, REMOVED, RESTING, VOL, ZS, ParticleState
+from .particles import GN, HWREL, P1, REMOVED, RESTING, VOL, ZS, H, ParticleState
 from .rheology import Frictional
 from .seeding import SMOOTHING_RATIO, initial_pore_pressure
-from .layout import (
-    DT_FLOOR, HEAD, SPEED_LIMIT, Accumulators, Clock, Erosion, Parameters,
-)
 from .sph.evaluation import evaluate_rates
 from .sph.integrator import advance, finish_step
 from .sph.kernels import lattice_self_correction
+from .sph.mapping import FOOTPRINT_NODES, window_depth_and_speed
 
 GRAVITY = 9.81
 CFL_NUMBER = 0.3

@@ -21,8 +21,8 @@ from landlab_sphflow.hazard import (
     sample_parameters,
     simulate,
 )
-from landlab_sphflow.hazard.members import MEMBER_SCALARS
 from landlab_sphflow.hazard.cluster import _outcome, open_client
+from landlab_sphflow.hazard.members import MEMBER_SCALARS
 
 SETTINGS = {"particle_spacing": 2.0, "max_duration": 60.0}
 

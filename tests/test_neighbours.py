@@ -5,16 +5,28 @@ import pytest
 from landlab import RasterModelGrid
 
 from landlab_sphflow import Frictional, SPHRunout
+from landlab_sphflow.layout import SELF_DEPTH
 from landlab_sphflow.particles import (
-    CCHANGES, CELL, ELL, H, N_CELL_ROWS, REMOVED, VOL, X, Y, ParticleState,
+    CCHANGES,
+    CELL,
+    ELL,
+    N_CELL_ROWS,
+    REMOVED,
+    VOL,
+    H,
+    ParticleState,
+    X,
+    Y,
 )
 from landlab_sphflow.sph.boundaries import make_ghosts
 from landlab_sphflow.sph.depth import reverse_depth
-from landlab_sphflow.layout import SELF_DEPTH
 from landlab_sphflow.sph.evaluation import evaluate_rates, find_pairs_and_depth
 from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
 from landlab_sphflow.sph.neighbours import (
-    MAX_CELLS_PER_PARTICLE, bin_particles, count_length_changes, shares_smoothing_length,
+    MAX_CELLS_PER_PARTICLE,
+    bin_particles,
+    count_length_changes,
+    shares_smoothing_length,
 )
 
 from .helpers import run_kinds

@@ -5,10 +5,25 @@ import math
 import numpy as np
 
 from landlab_sphflow.particles import (
-    AX, AY, CS, ELL, H, PF, SIGNAL, VOL, VX, VY, X, Y, ParticleState,
+    AX,
+    AY,
+    CS,
+    ELL,
+    PF,
+    SIGNAL,
+    VOL,
+    VX,
+    VY,
+    H,
+    ParticleState,
+    X,
+    Y,
 )
 from landlab_sphflow.sph.evaluation import (
-    FLOW_ROWS, FLOW_ROWS_BY_CELL, find_pairs_and_depth, pair_forces,
+    FLOW_ROWS,
+    FLOW_ROWS_BY_CELL,
+    find_pairs_and_depth,
+    pair_forces,
 )
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import copy_rows_by_cell

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from landlab import RasterModelGrid
 
 from landlab_sphflow import Bingham, Frictional, SPHRunout, Voellmy
-from landlab_sphflow.particles import H, P1, VOL, VX, VY, X, Y
+from landlab_sphflow.particles import P1, VOL, VX, VY, H, X, Y
 
 OUTPUTS = [name for name, meta in SPHRunout._info.items() if meta["intent"] == "out"]
 VOLUME_TOLERANCE = 1e-10

@@ -12,7 +12,16 @@ import pytest
 
 from landlab_sphflow import Bingham, SPHRunout
 from landlab_sphflow.particles import (
-    ELL, ENERGY, H, PAIR_WORK, VOL, VX, VY, X, Y, ParticleState,
+    ELL,
+    ENERGY,
+    PAIR_WORK,
+    VOL,
+    VX,
+    VY,
+    H,
+    ParticleState,
+    X,
+    Y,
 )
 from landlab_sphflow.sph.evaluation import FLOW_ROWS, FLOW_ROWS_BY_CELL, find_pairs_and_depth
 from landlab_sphflow.sph.neighbours import copy_rows_by_cell

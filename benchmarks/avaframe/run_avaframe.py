@@ -35,7 +35,6 @@ AvaFrame's own runout angle from its ana3AIMEC post-processing along the terrain
 (``aimec`` in the JSON; ``--no-aimec`` skips it).
 """
 import argparse
-from importlib import metadata
 import json
 import logging
 import pathlib
@@ -43,6 +42,7 @@ import re
 import sys
 import tempfile
 import time
+from importlib import metadata
 
 import numpy as np
 

@@ -17,8 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config_inputs import (
-    ConfigError, boolean, check_keys, load_thickness, number, read_terrain, read_toml,
-    source_on_core, text,
+    ConfigError,
+    boolean,
+    check_keys,
+    load_thickness,
+    number,
+    read_terrain,
+    read_toml,
+    source_on_core,
+    text,
 )
 from .members import SourceScenario
 from .reductions import HazardReductions, IntensityThresholds

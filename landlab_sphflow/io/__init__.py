@@ -16,7 +16,11 @@ GeoTIFF goes through rasterio and release polygons through pyogrio and shapely
 from .common import DEFAULT_NODATA, GRID_MAPPING_NAME, grid_crs
 from .netcdf import georeference, read_netcdf, write_netcdf
 from .rasters import (
-    read_esri_ascii, read_geotiff, read_raster, write_esri_ascii, write_geotiff,
+    read_esri_ascii,
+    read_geotiff,
+    read_raster,
+    write_esri_ascii,
+    write_geotiff,
 )
 
 __all__ = [

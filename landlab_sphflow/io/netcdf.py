@@ -8,10 +8,14 @@ from ..results import (
     netcdf_to_dataset,
 )
 from .common import (
-    GRID_MAPPING_NAME, crs_to_wkt, existing_file, field_names, grid_crs, output_path,
+    GRID_MAPPING_NAME,
+    crs_to_wkt,
+    existing_file,
+    field_names,
+    grid_crs,
+    output_path,
     set_crs,
 )
-
 
 CONVENTIONS = "CF-1.8"
 

@@ -7,9 +7,18 @@ from landlab import RasterModelGrid
 from landlab.io import esri_ascii
 
 from .common import (
-    DEFAULT_NODATA, add_node_field, check_geometry, check_same_raster, crs_to_wkt,
+    DEFAULT_NODATA,
+    add_node_field,
+    check_geometry,
+    check_same_raster,
+    crs_to_wkt,
     existing_file,
-    field_names, grid_crs, import_rasterio, node_values, output_path, set_crs,
+    field_names,
+    grid_crs,
+    import_rasterio,
+    node_values,
+    output_path,
+    set_crs,
     west_north_edges,
 )
 

@@ -12,9 +12,22 @@ import math
 from numba import njit
 
 from ..layout import DX, DY, HAS_WALLS, X0, Y0
-
 from ..particles import (
-    AX, AY, ELL, ENERGY, REMOVED, SXY, VOL, VX, VY, X, XOLD, Y, YOLD, ZX, ZY,
+    AX,
+    AY,
+    ELL,
+    ENERGY,
+    REMOVED,
+    SXY,
+    VOL,
+    VX,
+    VY,
+    XOLD,
+    YOLD,
+    ZX,
+    ZY,
+    X,
+    Y,
 )
 from ..terrain import OPEN, WALL
 from .rates import kinetic_energy

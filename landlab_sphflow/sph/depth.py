@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..layout import CELL_COLUMNS
-from ..particles import CCHANGES, CELL, CWNORM, CINVS, CVOL, CX, CY, ELL, H, REMOVED, X, Y
+from ..particles import CCHANGES, CELL, CINVS, CVOL, CWNORM, CX, CY, ELL, REMOVED, H, X, Y
 from .kernels import SUPPORT, kernel_constants, kernel_w_from
 from .neighbours import search_window, shares_smoothing_length
 from .rates import separation, symmetric_w

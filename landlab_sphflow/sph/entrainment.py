@@ -19,7 +19,7 @@ import math
 
 from numba import njit
 
-from ..particles import ENERGY, REMOVED, VOL, VX, VY, X, Y, ZX, ZY
+from ..particles import ENERGY, REMOVED, VOL, VX, VY, ZX, ZY, X, Y
 from .boundaries import node_of
 from .rates import kinetic_energy
 from .simd import magnitude

@@ -11,29 +11,76 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..layout import CELL_COLUMNS, RHO, RHO_W, SELF_DEPTH, G, PairLists
 from ..particles import (
-    AX, AY, CCHANGES, CCS, CELL, CGNORM, CH, CINVS, CPF, CS, CVOL, CVX, CVY, CX, CY, ELL, GN,
-    H, HWREL, P1, PF, REMOVED, SIGNAL, VOL, VX, VY, X, Y, ZS, ZX, ZY,
+    AX,
+    AY,
+    CCHANGES,
+    CCS,
+    CELL,
+    CGNORM,
+    CH,
+    CINVS,
+    CPF,
+    CS,
+    CVOL,
+    CVX,
+    CVY,
+    CX,
+    CY,
+    ELL,
+    GN,
+    HWREL,
+    P1,
+    PF,
+    REMOVED,
+    SIGNAL,
+    VOL,
+    VX,
+    VY,
+    ZS,
+    ZX,
+    ZY,
+    H,
+    X,
+    Y,
 )
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import make_ghosts, sync_ghosts
+from .depth import depth_and_partners, relist_outgrown, reverse_depth
 from .kernels import SUPPORT, kernel_constants, kernel_w
 from .neighbours import (
-    bin_particles, copy_rows_by_cell, count_length_changes, partner_capacity,
-    reverse_partners, search_window, shares_smoothing_length,
+    bin_particles,
+    copy_rows_by_cell,
+    count_length_changes,
+    partner_capacity,
+    reverse_partners,
+    search_window,
+    shares_smoothing_length,
 )
-from .depth import depth_and_partners, relist_outgrown, reverse_depth
 from .rates import (
-    artificial_viscosity_pair, normal_gravity, pore_pressure_limit, pressure_coefficient,
-    pressure_pair, separation, signal_speed, slope_gravity, symmetric_gradient_factor,
-    viscosity_denominator, wave_speed,
+    artificial_viscosity_pair,
+    normal_gravity,
+    pore_pressure_limit,
+    pressure_coefficient,
+    pressure_pair,
+    separation,
+    signal_speed,
+    slope_gravity,
+    symmetric_gradient_factor,
+    viscosity_denominator,
+    wave_speed,
 )
 from .simd import (
-    FORCE_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, SIGNAL_TICK, signal_ticks, whole_blocks,
+    FORCE_BLOCK,
+    PAIR_ERROR_MODEL,
+    PAIR_FASTMATH,
+    SIGNAL_TICK,
+    signal_ticks,
+    whole_blocks,
 )
 from .viscous import stress_update
-from ..layout import CELL_COLUMNS, G, PairLists, RHO, RHO_W, SELF_DEPTH
 
 # fields the pair loops read from the cell-ordered copy, and their rows there
 POSITION_ROWS = np.array([X, Y, VOL, ELL])

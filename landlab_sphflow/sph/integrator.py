@@ -18,26 +18,69 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .mapping import observe
+from ..layout import (
+    ALPHA,
+    AREA,
+    B_FACT,
+    CFL,
+    DT_FLOOR,
+    DX,
+    DY,
+    ELL0,
+    ELL_MAX,
+    ELL_MIN,
+    KINETIC_NOW,
+    KINETIC_PEAK,
+    REST_SPEED,
+    RHO,
+    RHO_W,
+    SPEED_LIMIT,
+    STOP_KINETIC,
+    THRESHOLD,
+    G,
+)
 from ..particles import (
-    AX, AY, BASAL_WORK, CS, ELL, ENERGY, FLOWING, GN, H, HWREL, P1, PAIR_WORK, REMOVED,
-    RESTING, SIGNAL, VOL, VX, VY, X, XOLD, Y, YOLD, ZS, ZX, ZY,
+    AX,
+    AY,
+    BASAL_WORK,
+    CS,
+    ELL,
+    ENERGY,
+    FLOWING,
+    GN,
+    HWREL,
+    P1,
+    PAIR_WORK,
+    REMOVED,
+    RESTING,
+    SIGNAL,
+    VOL,
+    VX,
+    VY,
+    XOLD,
+    YOLD,
+    ZS,
+    ZX,
+    ZY,
+    H,
+    X,
+    Y,
 )
 from ..rheology import FRICTIONAL, resisted_speed
 from .boundaries import apply_boundaries
 from .entrainment import entrain
 from .evaluation import evaluate_rates
-from ..layout import (
-    ALPHA, AREA, B_FACT, CFL, DT_FLOOR, DX, DY, ELL0, ELL_MAX, ELL_MIN, G, KINETIC_NOW,
-    KINETIC_PEAK, REST_SPEED, RHO, RHO_W, SPEED_LIMIT, STOP_KINETIC, THRESHOLD,
-)
 from .kernels import SUPPORT
+from .mapping import observe
 from .neighbours import sort_by_cell
-from .splitting import split_particles
 from .rates import (
-    kick_power, kinetic_energy, pore_pressure_decay, slope_normal_depth,
+    kick_power,
+    kinetic_energy,
+    pore_pressure_decay,
+    slope_normal_depth,
 )
 from .simd import magnitude
+from .splitting import split_particles
 
 MAX_CELLS_PER_STEP = 0.9
 """A particle drifts at most this many grid cells per step (below one: never skips a cell)."""

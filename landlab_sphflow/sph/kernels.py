@@ -9,7 +9,6 @@ the smoothing length grows relative to the particle spacing.
 import math
 
 import numpy as np
-
 from numba import njit
 
 SMOOTHING_RATIO = 1.3

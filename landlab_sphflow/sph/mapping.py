@@ -16,8 +16,7 @@ import numpy as np
 from numba import njit
 
 from ..layout import COL_HI, COL_LO, DX, DY, ROW_HI, ROW_LO, X0, Y0
-
-from ..particles import H, REMOVED, RESTING, VOL, VX, VY, X, Y, ZX, ZY
+from ..particles import REMOVED, RESTING, VOL, VX, VY, ZX, ZY, H, X, Y
 from ..terrain import WALL
 from .boundaries import node_of
 from .kernels import SMOOTHING_RATIO, SUPPORT, kernel_constants, kernel_w_from

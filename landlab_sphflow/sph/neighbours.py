@@ -25,8 +25,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..layout import CELLS_X0, CELLS_Y0, CELL_COLUMNS, CELL_HEIGHT, CELL_ROWS, CELL_WIDTH
-
+from ..layout import CELL_COLUMNS, CELL_HEIGHT, CELL_ROWS, CELL_WIDTH, CELLS_X0, CELLS_Y0
 from ..particles import CCHANGES, CELL, CGNORM, CINVS, CWNORM, REMOVED, X, Y
 from .kernels import kernel_constants
 

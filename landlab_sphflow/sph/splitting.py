@@ -27,13 +27,31 @@ import math
 import numpy as np
 from numba import njit
 
+from ..layout import AREA, ELL_MIN, HEAD, MAX_PARTICLES, SPLIT_AREA, SPLIT_GENERATIONS, G
 from ..particles import (
-    AX, AY, ELL, ENERGY, FLOWING, GENERATION, GN, H, N_FIELDS, PID, VOL, VX, VY, X, XOLD,
-    Y, YOLD, ZS, ZX, ZY,
+    AX,
+    AY,
+    ELL,
+    ENERGY,
+    FLOWING,
+    GENERATION,
+    GN,
+    N_FIELDS,
+    PID,
+    VOL,
+    VX,
+    VY,
+    XOLD,
+    YOLD,
+    ZS,
+    ZX,
+    ZY,
+    H,
+    X,
+    Y,
 )
 from ..terrain import WALL, sample_terrain
 from .boundaries import node_of
-from ..layout import AREA, ELL_MIN, G, HEAD, MAX_PARTICLES, SPLIT_AREA, SPLIT_GENERATIONS
 from .rates import kinetic_energy
 
 

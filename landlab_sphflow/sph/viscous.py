@@ -21,17 +21,52 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles import (
-    AX_STRESS, AY_STRESS, CGNORM, CH, CINVS, CSXX, CSXY, CSYY, CVOL, CVX, CVY, CX, CY, DUDX,
-    DUDY, DVDX, DVDY, ELL, ENERGY, H, MUEFF, PAIR_WORK, REMOVED, SXX, SXY, SYY, VOL, VX,
-    VX_STAGE, VY, VY_STAGE, X, Y, ZX, ZY,
-)
 from ..layout import CELL_COLUMNS, VISCOSITY, YIELD_STRESS
+from ..particles import (
+    AX_STRESS,
+    AY_STRESS,
+    CGNORM,
+    CH,
+    CINVS,
+    CSXX,
+    CSXY,
+    CSYY,
+    CVOL,
+    CVX,
+    CVY,
+    CX,
+    CY,
+    DUDX,
+    DUDY,
+    DVDX,
+    DVDY,
+    ELL,
+    ENERGY,
+    MUEFF,
+    PAIR_WORK,
+    REMOVED,
+    SXX,
+    SXY,
+    SYY,
+    VOL,
+    VX,
+    VX_STAGE,
+    VY,
+    VY_STAGE,
+    ZX,
+    ZY,
+    H,
+    X,
+    Y,
+)
 from .boundaries import sync_ghosts
 from .kernels import SUPPORT, kernel_constants
 from .neighbours import copy_rows_by_cell, search_window
 from .rates import (
-    bingham_depth_averaged_stress, kinetic_energy, separation, stress_pair,
+    bingham_depth_averaged_stress,
+    kinetic_energy,
+    separation,
+    stress_pair,
     symmetric_gradient_factor,
 )
 from .simd import DEPTH_BLOCK, PAIR_ERROR_MODEL, PAIR_FASTMATH, whole_blocks
