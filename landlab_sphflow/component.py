@@ -107,7 +107,7 @@ class SPHRunout(Component):
         wall time and left the hazard metrics as they were (see ``docs/physics.md``).
     progress : bool, optional
         Show a progress bar (simulated time) during whole-event runs, and say so (once
-        per process) where the numba engine is about to compile (about 30 s with an
+        per process) where the numba engine is about to compile (about a minute with an
         empty numba cache).
     entrainment_coefficient : float, optional
         E_s (1/m) of the erosion law e = E_s h |v| along the path, so a particle's volume

@@ -5,8 +5,8 @@ import sys
 _NOTICE_GIVEN = False
 
 COLD_NOTICE = ("SPHRunout: compiling the numba engine (numba's cache holds no build for "
-               "this machine; about 30 s, once: later runs load it)")
-UNKNOWN_NOTICE = ("SPHRunout: the numba engine may compile on its first use (about 30 s, "
+               "this machine; about a minute, once: later runs load it)")
+UNKNOWN_NOTICE = ("SPHRunout: the numba engine may compile on its first use (about a minute, "
                   "once: later runs load it from numba's cache)")
 
 
