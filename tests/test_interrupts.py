@@ -45,7 +45,7 @@ def handler(signum, frame):
 
 grid, sph = make()
 signal.signal(signal.SIGALRM, handler)
-signal.setitimer(signal.ITIMER_REAL, 0.05, 0.25)
+signal.setitimer(signal.ITIMER_REAL, 0.05, 0.02)  # ticks within every call
 calls = []
 while sph.elapsed_time < 30.0:  # ~470 steps, at rest from ~25 s
     t_end = sph.elapsed_time + 10.0
