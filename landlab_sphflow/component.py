@@ -1,7 +1,7 @@
 """SPHRunout: the Landlab component (Landlab glue only)."""
-import numbers
 
-import numpy as np
+import inspect
+
 from landlab import Component, RasterModelGrid
 
 from .coupling import (
@@ -10,41 +10,21 @@ from .coupling import (
 )
 from .fields import component_info, write_outputs
 from .inputs import (
-    check_particle_count,
+    check_output_interval,
     check_scalar_keywords,
     check_source,
+    check_switch,
     positive,
     read_erodible_volume,
     read_saturation,
     read_soil_field,
+    seed_source,
 )
 from .interrupts import deferred_signals
 from .rheology import RHEOLOGIES, Frictional
-from .seeding import lattice_size, seed_lattice
 from .simulation import Simulation
 from .snapshots import SnapshotRecorder
 from .terrain import Terrain
-
-_KEYWORDS = (
-    "source_mask",
-    "source_thickness",
-    "rheology",
-    "density",
-    "fluid_density",
-    "particle_spacing",
-    "max_duration",
-    "depth_threshold",
-    "rest_speed",
-    "stop_kinetic_fraction",
-    "max_particle_growth",
-    "progress",
-    "entrainment_coefficient",
-    "erodible_depth",
-    "update_topography",
-    "saturation",
-    "source_in_topography",
-    "output_interval",
-)
 
 
 class SPHRunout(Component):
@@ -214,7 +194,7 @@ class SPHRunout(Component):
         if kwargs:
             raise ValueError(
                 f"SPHRunout got unknown keyword argument(s): {', '.join(sorted(kwargs))}; "
-                f"valid keywords are: {', '.join(_KEYWORDS)}"
+                f"valid keywords are: {', '.join(_keywords())}"
             )
         if not isinstance(grid, RasterModelGrid):
             raise ValueError(
@@ -241,40 +221,24 @@ class SPHRunout(Component):
         self._progress = bool(progress)
         coefficient = positive("entrainment_coefficient", entrainment_coefficient,
                                 allow_zero=True)
-        if not isinstance(update_topography, bool | np.bool_):
-            raise ValueError(
-                f"update_topography must be True or False, got {update_topography!r}"
-            )
-        if not isinstance(source_in_topography, bool | np.bool_):
-            raise ValueError(
-                f"source_in_topography must be True or False, got {source_in_topography!r}"
-            )
+        update_topography = check_switch("update_topography", update_topography)
+        source_in_topography = check_switch("source_in_topography", source_in_topography)
         soil_field = read_soil_field(grid, erodible_depth, coefficient > 0.0)
-        if output_interval is not None:
-            if isinstance(output_interval, bool) or not isinstance(output_interval,
-                                                                   numbers.Real):
-                raise ValueError(f"output_interval must be a number of seconds or None, "
-                                 f"got {output_interval!r}")
-            output_interval = positive("output_interval", output_interval)
+        output_interval = check_output_interval(output_interval)
 
         kind, elevation, mask, thickness = check_source(grid, source_mask, source_thickness)
 
         erodible = read_erodible_volume(grid, soil_field, coefficient, thickness, kind,
-                                         bool(update_topography))
+                                         update_topography)
         node_saturation = read_saturation(grid, saturation, rheology, mask, elevation)
 
         shape = grid.shape
         x0, y0 = float(grid.x_of_node[0]), float(grid.y_of_node[0])
         basal = elevation - thickness if source_in_topography else elevation
         terrain = Terrain(basal.reshape(shape), kind.reshape(shape), x0, y0, grid.dx, grid.dy)
-        nodes = np.flatnonzero(mask)
-        check_particle_count(lattice_size(nodes, thickness[nodes], grid.dx, grid.dy, shape[1],
-                                          spacing), spacing, min(grid.dx, grid.dy))
-        x, y, volume, seeded_at = seed_lattice(nodes, thickness[nodes], x0, y0, grid.dx,
-                                               grid.dy, shape[0], shape[1], spacing,
-                                               return_nodes=True)
+        x, y, volume, seeded_at = seed_source(grid, mask, thickness, spacing)
         particle_saturation = None if node_saturation is None else node_saturation[seeded_at]
-        if self._progress and nodes.size:
+        if self._progress and len(x):
             from .engine_cache import announce_compilation
 
             announce_compilation()
@@ -289,7 +253,7 @@ class SPHRunout(Component):
         self._finished = False
         self._source = thickness
         self._soil_field = soil_field
-        self._update_topography = bool(update_topography)
+        self._update_topography = update_topography
         self._topography_updated = False
         self.initialize_output_fields()
         self._write_fields(whole=True)
@@ -422,3 +386,10 @@ class SPHRunout(Component):
     def rheology(self):
         """The rheology in use."""
         return self._rheology
+
+
+def _keywords():
+    """SPHRunout's keyword arguments, in the order of its signature."""
+    return [name for name, parameter in inspect.signature(SPHRunout.__init__).parameters.items()
+            if parameter.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD
+            and name not in ("self", "grid")]

@@ -17,7 +17,7 @@ from .coupling import (
 )
 from .particles import GHOST_FACTOR, N_CELL_ROWS, N_FIELDS
 from .rheology import Frictional
-from .seeding import lattice_size
+from .seeding import lattice_size, seed_lattice
 from .terrain import ACTIVE, OPEN, WALL
 
 NODATA = -9999.0
@@ -248,6 +248,23 @@ def node_kinds(grid):
     return kind
 
 
+def check_switch(name, value):
+    """A keyword that must be True or False, as a bool."""
+    if not isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def check_output_interval(value):
+    """``output_interval``: None, or a positive number of seconds (as a float)."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"output_interval must be a number of seconds or None, "
+                         f"got {value!r}")
+    return positive("output_interval", value)
+
+
 def check_run_keywords(grid, source_mask, source_thickness, density, fluid_density,
                        particle_spacing, max_duration, depth_threshold, rest_speed,
                        stop_kinetic_fraction, max_particle_growth):
@@ -280,11 +297,26 @@ def check_run_keywords(grid, source_mask, source_thickness, density, fluid_densi
                                     max_duration, depth_threshold, rest_speed,
                                     stop_kinetic_fraction, max_particle_growth)
     _, _, mask, thickness = check_source(grid, source_mask, source_thickness)
-    spacing = checked["particle_spacing"]
+    check_lattice(grid, mask, thickness, checked["particle_spacing"])
+    return checked
+
+
+def check_lattice(grid, mask, thickness, spacing):
+    """Refuse a seeding lattice over the source the memory cannot hold; returns the source
+    nodes."""
     nodes = np.flatnonzero(mask)
     check_particle_count(lattice_size(nodes, thickness[nodes], grid.dx, grid.dy,
                                       grid.shape[1], spacing), spacing, min(grid.dx, grid.dy))
-    return checked
+    return nodes
+
+
+def seed_source(grid, mask, thickness, spacing):
+    """The source's particles on the seeding lattice (checked first, see
+    :func:`check_lattice`): ``(x, y, volume, seeded_at)``, ``seeded_at`` each one's node."""
+    nodes = check_lattice(grid, mask, thickness, spacing)
+    return seed_lattice(nodes, thickness[nodes], float(grid.x_of_node[0]),
+                        float(grid.y_of_node[0]), grid.dx, grid.dy, grid.shape[0],
+                        grid.shape[1], spacing, return_nodes=True)
 
 
 def check_scalar_keywords(grid, density, fluid_density, particle_spacing, max_duration,
