@@ -117,7 +117,7 @@ def stages(sim):
                                                             sim.rheo_kind, sim.rheo,
                                                             sim.law, t.geometry)),
         ("observers", lambda: observe(f, st, n, t.arrays, 0.0, 0.05, Accumulators(
-            sim._scratch_volume, sim._scratch_momentum, sim._scratch_weights, *peaks,
+            sim._scratch_volume, sim._scratch_momentum, *peaks,
             sim.kinetic.copy()))),
     ]
 

@@ -62,12 +62,11 @@ Parameters = namedtuple("Parameters", ["physics", "law", "rheo_kind", "rheo", "s
 parameters again if the law has an in-plane stress, else None (numba then compiles no
 stress pass)."""
 
-Accumulators = namedtuple("Accumulators", ["volume", "momentum", "weights", "peak_depth",
-                                           "peak_speed", "peak_flux", "arrival", "touched",
-                                           "kinetic"])
-"""What the observers keep at nodes: scratch volume, momentum and kernel weights (zero
-between calls), the peaks, the arrival time, the window of nodes reached, and the kinetic
-energy of the mass (``[peak, now]``)."""
+Accumulators = namedtuple("Accumulators", ["volume", "momentum", "peak_depth", "peak_speed",
+                                           "peak_flux", "arrival", "touched", "kinetic"])
+"""What the observers keep at nodes: scratch volume and momentum (zero between calls), the
+peaks, the arrival time, the window of nodes reached, and the kinetic energy of the mass
+(``[peak, now]``)."""
 
 Erosion = namedtuple("Erosion", ["coefficient", "erodible_volume", "eroded_volume"])
 """Entrainment: the coefficient (1/m; 0 is none), the volume each node may still lose and

@@ -38,7 +38,7 @@ from .seeding import SMOOTHING_RATIO, initial_pore_pressure
 from .sph.evaluation import evaluate_rates
 from .sph.integrator import advance, finish_step
 from .sph.kernels import lattice_self_correction
-from .sph.mapping import FOOTPRINT_NODES, window_depth_and_speed
+from .sph.mapping import window_depth_and_speed
 
 GRAVITY = 9.81
 CFL_NUMBER = 0.3
@@ -127,7 +127,6 @@ class Simulation:
         self.eroded_volume = np.zeros(n_nodes)
         self._scratch_volume = np.zeros(n_nodes)
         self._scratch_momentum = np.zeros(n_nodes)
-        self._scratch_weights = np.zeros(FOOTPRINT_NODES)
         self.peak_depth = np.zeros(n_nodes)
         self.peak_speed = np.zeros(n_nodes)
         self.peak_flux = np.zeros(n_nodes)
@@ -181,9 +180,9 @@ class Simulation:
     @property
     def accumulators(self):
         """The engine's :class:`~landlab_sphflow.layout.Accumulators`."""
-        return Accumulators(self._scratch_volume, self._scratch_momentum,
-                            self._scratch_weights, self.peak_depth, self.peak_speed,
-                            self.peak_flux, self.arrival, self.touched, self.kinetic)
+        return Accumulators(self._scratch_volume, self._scratch_momentum, self.peak_depth,
+                            self.peak_speed, self.peak_flux, self.arrival, self.touched,
+                            self.kinetic)
 
     @property
     def erosion(self):

@@ -8,12 +8,13 @@ one, in a thin sheet whose particles lie further apart than the nodes, to the no
 its kernel (up to four cells), so the field stays continuous. Speed at a node is the
 volume-weighted mean particle speed along the basal surface. Only the window of nodes
 around the particles is visited, so the cost follows the flow, not the raster.
-The scatter is serial: the result does not depend on threads.
+The kernel scatter runs in bands of node rows, each summing its particles in index order, so
+the result does not depend on threads.
 """
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..layout import COL_HI, COL_LO, DX, DY, ROW_HI, ROW_LO, X0, Y0
 from ..particles import REMOVED, RESTING, VOL, VX, VY, ZX, ZY, H, X, Y
@@ -21,13 +22,10 @@ from ..terrain import WALL
 from .boundaries import node_of
 from .kernels import SMOOTHING_RATIO, SUPPORT, kernel_constants, kernel_w_from
 from .rates import surface_speed
-from .simd import magnitude
 
 MIN_FOOTPRINT = 0.5
 MAX_FOOTPRINT = 4.0
 """Bounds of a particle's mapping smoothing length, in node spacings."""
-FOOTPRINT_NODES = (2 * int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 2) ** 2
-"""Length of the scratch array of node weights (more than the widest footprint holds)."""
 
 
 @njit(cache=True, inline="always")
@@ -44,17 +42,6 @@ def footprint(fields, i, geometry):
     row_lo = int(math.ceil((y - reach - geometry[Y0]) / geometry[DY]))
     row_hi = int(math.floor((y + reach - geometry[Y0]) / geometry[DY]))
     return row_lo, row_hi, col_lo, col_hi, ell
-
-
-@njit(cache=True, inline="always")
-def node_weight(kind, geometry, x, y, row, col, inv_support, w_norm):
-    """Kernel weight of node (row, col) for a particle at (x, y); 0 off the grid or on walls.
-    ``inv_support, w_norm``: the kernel constants of the mapping smoothing length."""
-    n_rows, n_cols = kind.shape
-    if row < 0 or row >= n_rows or col < 0 or col >= n_cols or kind[row, col] == WALL:
-        return 0.0
-    r = magnitude(geometry[X0] + col * geometry[DX] - x, geometry[Y0] + row * geometry[DY] - y)
-    return kernel_w_from(r, inv_support, w_norm)
 
 
 @njit(cache=True, inline="always")
@@ -111,55 +98,191 @@ def spread_bilinear(fields, i, kind, geometry, value, volume, momentum):
     momentum[node + n_cols + 1] += scale * w3 * value
 
 
-@njit(cache=True)
-def spread_kernel(fields, i, kind, geometry, value, volume, momentum, weights):
-    """Add particle i's volume (and volume x ``value``) to the nodes within its footprint.
+ROW_NODES = 2 * int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 2
+"""Most nodes in a row of a kernel footprint."""
 
-    Kernel weights renormalised over the nodes that are not walls; if none is in reach, the
-    node of the particle's own cell takes it all. ``weights`` (``FOOTPRINT_NODES`` long)
-    keeps each node's weight between the sum and the scatter.
-    """
-    n_cols = kind.shape[1]
+
+@njit(cache=True, inline="always")
+def chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols):
+    """Columns of row ``row`` of a footprint ``[col_lo, col_hi]`` that are on the grid and
+    can lie within ``reach`` of (x, y), with a node to spare on each side (the nodes left
+    out all weigh exactly zero). An empty range has lo > hi."""
+    dy = geometry[Y0] + row * geometry[DY] - y
+    room = reach * reach - dy * dy
+    if room <= 0.0:
+        return 0, -1
+    half = math.sqrt(room)
+    lo = max(int(math.floor((x - half - geometry[X0]) / geometry[DX])), col_lo, 0)
+    hi = min(int(math.ceil((x + half - geometry[X0]) / geometry[DX])), col_hi, n_cols - 1)
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
+def row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out):
+    """Kernel weights of the nodes ``lo`` .. ``hi`` (on the grid) of row ``row`` for a
+    particle at (x, y) into ``out[0 : hi - lo + 1]``, 0 on walls (a loop without
+    branches: SIMD lanes)."""
+    dy = geometry[Y0] + row * geometry[DY] - y
+    dy2 = dy * dy
+    for col in range(lo, hi + 1):
+        dx = geometry[X0] + col * geometry[DX] - x
+        w = kernel_w_from(math.sqrt(dx * dx + dy2), inv_support, w_norm)
+        out[col - lo] = w if kind[row, col] != WALL else 0.0
+
+
+@njit(cache=True)
+def kernel_scale(fields, i, kind, geometry, out):
+    """Particle i's volume over the sum of its kernel weights at the nodes of its
+    footprint (0 if no node that is not a wall is in reach); ``out``: ``ROW_NODES`` of
+    scratch."""
+    n_rows, n_cols = kind.shape
     x = fields[X, i]
     y = fields[Y, i]
     row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
     inv_support, w_norm, _ = kernel_constants(ell)
+    reach = SUPPORT * ell
     total = 0.0
-    k = 0
-    for row in range(row_lo, row_hi + 1):
-        for col in range(col_lo, col_hi + 1):
-            weights[k] = node_weight(kind, geometry, x, y, row, col, inv_support, w_norm)
-            total += weights[k]
-            k += 1
-    if total > 0.0:
-        scale = fields[VOL, i] / total
-        k = 0
-        for row in range(row_lo, row_hi + 1):
-            for col in range(col_lo, col_hi + 1):
-                share = scale * weights[k]
-                k += 1
-                if share > 0.0:
-                    volume[row * n_cols + col] += share
-                    momentum[row * n_cols + col] += share * value
-        return
-    own_cell_node(fields, i, kind, geometry, value, volume, momentum)
+    for row in range(max(row_lo, 0), min(row_hi, n_rows - 1) + 1):
+        lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
+        row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out)
+        for k in range(hi - lo + 1):  # in order: the sum of a node-by-node loop, bit for bit
+            total += out[k]
+    return fields[VOL, i] / total if total > 0.0 else 0.0
 
 
 @njit(cache=True)
-def map_volume(fields, status, n, kind, geometry, volume, momentum, weights):
+def footprint_rows(fields, i, kind, geometry, scale):
+    """Rows of nodes particle i adds to: its footprint's, on the grid, or its own cell's
+    row if it has no node in reach (``scale`` 0)."""
+    if scale == 0.0:
+        row, _ = node_of(geometry, kind.shape[0], kind.shape[1], fields[X, i], fields[Y, i])
+        return row, row
+    row_lo, row_hi, _, _, _ = footprint(fields, i, geometry)
+    return max(row_lo, 0), min(row_hi, kind.shape[0] - 1)
+
+
+@njit(cache=True)
+def spread_kernel_rows(fields, i, kind, geometry, scale, first, last, volume, momentum, out):
+    """Add particle i's share (volume x kernel weight x ``scale``, and that x its speed)
+    to the nodes of its footprint in rows ``first`` .. ``last`` (on the grid); with
+    ``scale`` 0 all its volume to its own cell's node if that lies in those rows.
+    ``out``: ``ROW_NODES`` of scratch."""
+    speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
+    n_cols = kind.shape[1]
+    if scale == 0.0:
+        row, _ = node_of(geometry, kind.shape[0], n_cols, fields[X, i], fields[Y, i])
+        if first <= row <= last:
+            own_cell_node(fields, i, kind, geometry, speed, volume, momentum)
+        return
+    x = fields[X, i]
+    y = fields[Y, i]
+    row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
+    inv_support, w_norm, _ = kernel_constants(ell)
+    reach = SUPPORT * ell
+    for row in range(max(row_lo, first), min(row_hi, last, kind.shape[0] - 1) + 1):
+        lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
+        row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out)
+        base = row * n_cols + lo
+        for k in range(hi - lo + 1):  # a zero share adds nothing, bit for bit
+            share = scale * out[k]
+            volume[base + k] += share
+            momentum[base + k] += share * speed
+
+
+BAND_ROWS = 8
+"""Rows of nodes per band of the parallel kernel scatter."""
+SCALE_CHUNKS = 64
+"""Chunks of particles the normalisations are shared out in (one scratch row each)."""
+
+
+@njit(cache=True)
+def scale_chunk(fields, wide, kind, geometry, first, last, scale, bands):
+    """For the particles ``wide[first:last]``: ``scale`` (:func:`kernel_scale`) and the
+    first and last band of rows each reaches (``bands[0]``, ``bands[1]``)."""
+    out = np.empty(ROW_NODES)
+    for k in range(first, last):
+        scale[k] = kernel_scale(fields, wide[k], kind, geometry, out)
+        lo, hi = footprint_rows(fields, wide[k], kind, geometry, scale[k])
+        bands[0, k] = lo // BAND_ROWS
+        bands[1, k] = hi // BAND_ROWS
+
+
+@njit(cache=True)
+def list_by_band(bands, n_bands):
+    """``(band_start, entries)``: the particles reaching band b are
+    ``entries[band_start[b]:band_start[b + 1]]``, in ascending order."""
+    m = bands.shape[1]
+    band_start = np.zeros(n_bands + 1, dtype=np.int64)
+    for k in range(m):
+        for b in range(bands[0, k], bands[1, k] + 1):
+            band_start[b + 1] += 1
+    for b in range(n_bands):
+        band_start[b + 1] += band_start[b]
+    entries = np.empty(band_start[n_bands], dtype=np.int64)
+    fill = band_start[:-1].copy()
+    for k in range(m):
+        for b in range(bands[0, k], bands[1, k] + 1):
+            entries[fill[b]] = k
+            fill[b] += 1
+    return band_start, entries
+
+
+@njit(cache=True)
+def spread_band(fields, wide, kind, geometry, scale, band, band_start, entries, volume,
+                momentum):
+    """Add the particles listed for band ``band`` to its rows, in list order."""
+    out = np.empty(ROW_NODES)
+    first = band * BAND_ROWS
+    for e in range(band_start[band], band_start[band + 1]):
+        k = entries[e]
+        spread_kernel_rows(fields, wide[k], kind, geometry, scale[k], first,
+                           first + BAND_ROWS - 1, volume, momentum, out)
+
+
+@njit(cache=True, parallel=True)
+def spread_wide(fields, wide, kind, geometry, volume, momentum):
+    """Add the particles ``wide`` (indices, ascending) to the nodes within their kernel
+    footprints, in parallel and with the sums of a serial scatter.
+
+    Kernel weights are renormalised over the nodes that are not walls (a particle with
+    none in reach gives all to its own cell's node). The normalisations come first, in
+    chunks of particles; then the rows of nodes are cut into bands of ``BAND_ROWS``, each
+    band lists the particles that reach it in index order and one thread adds them to its
+    rows. Every node thus sums its particles in index order whatever the threads. (The
+    loop bodies are calls: numba's parallel loops compile slowly in proportion to them.)
+    """
+    m = len(wide)
+    scale = np.empty(m)
+    bands = np.empty((2, m), dtype=np.int64)
+    per_chunk = (m + SCALE_CHUNKS - 1) // SCALE_CHUNKS
+    for chunk in prange(SCALE_CHUNKS):
+        scale_chunk(fields, wide, kind, geometry, min(chunk * per_chunk, m),
+                    min((chunk + 1) * per_chunk, m), scale, bands)
+    n_bands = (kind.shape[0] + BAND_ROWS - 1) // BAND_ROWS
+    band_start, entries = list_by_band(bands, n_bands)
+    half = (n_bands + 1) // 2
+    for p in prange(n_bands):
+        # even bands first, then odd ones: neighbouring bands go to different threads
+        spread_band(fields, wide, kind, geometry, scale, 2 * p if p < half else
+                    2 * (p - half) + 1, band_start, entries, volume, momentum)
+
+
+@njit(cache=True)
+def map_volume(fields, status, n, kind, geometry, volume, momentum):
     """Add the volume and volume x speed of the particles not removed to node arrays (flat,
     length n_nodes).
 
     A particle no wider than a cell goes to the four nodes around it; a wider one, in a thin
-    sheet, to the nodes within its kernel footprint (second pass: keeping the two loops
-    apart keeps the common one lean). Returns the window ``(row_lo, row_hi, col_lo,
-    col_hi)`` of nodes that can have been reached (empty, lo > hi, without particles).
+    sheet, to the nodes within its kernel footprint (:func:`spread_wide`, after all the
+    narrow ones). Returns the window ``(row_lo, row_hi, col_lo, col_hi)`` of nodes that can
+    have been reached (empty, lo > hi, without particles).
     """
     n_rows, n_cols = kind.shape
     x_lo = np.inf
     x_hi = -np.inf
     y_lo = np.inf
     y_hi = -np.inf
+    wide = np.empty(n, dtype=np.int64)
     n_wide = 0
     for i in range(n):
         if status[i] == REMOVED:
@@ -172,13 +295,10 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum, weights):
             speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
             spread_bilinear(fields, i, kind, geometry, speed, volume, momentum)
         else:
+            wide[n_wide] = i
             n_wide += 1
     if n_wide > 0:
-        for i in range(n):
-            if status[i] == REMOVED or covers_one_cell(fields, i, geometry):
-                continue
-            speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
-            spread_kernel(fields, i, kind, geometry, speed, volume, momentum, weights)
+        spread_wide(fields, wide[:n_wide], kind, geometry, volume, momentum)
     if x_lo > x_hi:
         return 0, -1, 0, -1
     margin = int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 1
@@ -201,15 +321,21 @@ def observe(fields, status, n, terrain, t, threshold, accumulators):
     window visited.
     """
     kind, geometry = terrain.kind, terrain.geometry
+    row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry,
+                                                accumulators.volume, accumulators.momentum)
+    grow_window(accumulators.touched, row_lo, row_hi, col_lo, col_hi)
+    record_peaks(kind.shape[1], geometry[DX] * geometry[DY], row_lo, row_hi, col_lo, col_hi,
+                 t, threshold, accumulators)
+
+
+@njit(cache=True, parallel=True)
+def record_peaks(n_cols, area, row_lo, row_hi, col_lo, col_hi, t, threshold, accumulators):
+    """The peaks and arrival times of the nodes in the window from the mapped volume and
+    momentum, which are then zeroed (rows in parallel: each node is its own)."""
     volume, momentum = accumulators.volume, accumulators.momentum
     peak_depth, peak_speed = accumulators.peak_depth, accumulators.peak_speed
     peak_flux, arrival = accumulators.peak_flux, accumulators.arrival
-    row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry, volume,
-                                                momentum, accumulators.weights)
-    grow_window(accumulators.touched, row_lo, row_hi, col_lo, col_hi)
-    n_cols = kind.shape[1]
-    area = geometry[DX] * geometry[DY]
-    for row in range(row_lo, row_hi + 1):
+    for row in prange(row_lo, row_hi + 1):
         for node in range(row * n_cols + col_lo, row * n_cols + col_hi + 1):
             if volume[node] == 0.0:
                 continue
@@ -258,8 +384,7 @@ def window_depth_and_speed(fields, status, n, terrain, accumulators, resting_onl
         resting = status[:n] == RESTING
         status = np.full(n, REMOVED, dtype=status.dtype)
         status[resting] = RESTING
-    grow_window(reached, *map_volume(fields, status, n, kind, geometry, volume, momentum,
-                                     accumulators.weights))
+    grow_window(reached, *map_volume(fields, status, n, kind, geometry, volume, momentum))
     rows = slice(None) if whole else slice(int(reached[ROW_LO]), int(reached[ROW_HI]) + 1)
     cols = slice(None) if whole else slice(int(reached[COL_LO]), int(reached[COL_HI]) + 1)
     v = volume.reshape(kind.shape)[rows, cols]

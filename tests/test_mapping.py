@@ -1,0 +1,92 @@
+"""Particles to nodes (sph/mapping.py): the parallel kernel scatter against a plain one."""
+import math
+
+import numpy as np
+import pytest
+
+from landlab_sphflow.particles import N_FIELDS, REMOVED, VOL, VX, VY, ZX, ZY, H, X, Y
+from landlab_sphflow.sph import mapping
+from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
+from landlab_sphflow.terrain import WALL
+
+SHAPE = (37, 29)
+DX = DY = 2.0
+
+
+def reference_scatter(fields, status, kind, geometry):
+    """Node by node, particle by particle: bilinear for particles within a cell, the
+    kernel over the whole square footprint for wider ones, weights renormalised over the
+    nodes that are not walls (the same rules, written plainly)."""
+    n_rows, n_cols = kind.shape
+    volume = np.zeros(kind.size)
+    momentum = np.zeros(kind.size)
+    x0, y0 = geometry[mapping.X0], geometry[mapping.Y0]
+    wide = []
+    for i in range(fields.shape[1]):
+        if status[i] == REMOVED:
+            continue
+        speed = mapping.surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i],
+                                      fields[ZY, i])
+        if fields[VOL, i] > fields[H, i] * DX * DY:
+            wide.append((i, speed))
+            continue
+        fx, fy = (fields[X, i] - x0) / DX, (fields[Y, i] - y0) / DY
+        col, row = int(math.floor(fx)), int(math.floor(fy))
+        tx, ty = fx - col, fy - row
+        corners = [(row, col, (1 - tx) * (1 - ty)), (row, col + 1, tx * (1 - ty)),
+                   (row + 1, col, (1 - tx) * ty), (row + 1, col + 1, tx * ty)]
+        corners = [(r, c, w if kind[r, c] != WALL else 0.0) for r, c, w in corners]
+        total = sum(w for _, _, w in corners)
+        for r, c, w in corners:
+            volume[r * n_cols + c] += fields[VOL, i] * w / total
+            momentum[r * n_cols + c] += fields[VOL, i] * w / total * speed
+    for i, speed in wide:
+        row_lo, row_hi, col_lo, col_hi, ell = mapping.footprint(fields, i, geometry)
+        weights = {}
+        for r in range(row_lo, row_hi + 1):
+            for c in range(col_lo, col_hi + 1):
+                if 0 <= r < n_rows and 0 <= c < n_cols and kind[r, c] != WALL:
+                    dist = math.hypot(x0 + c * DX - fields[X, i], y0 + r * DY - fields[Y, i])
+                    weights[r * n_cols + c] = kernel_w(dist, ell)
+        total = sum(weights.values())
+        assert total > 0.0
+        for node, w in weights.items():
+            volume[node] += fields[VOL, i] * w / total
+            momentum[node] += fields[VOL, i] * w / total * speed
+    return volume, momentum
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_kernel_scatter_matches_a_plain_one_and_conserves_volume(seed):
+    """Random particles, a third of them wider than a cell (up to past the footprint cap,
+    near the edges and next to walls), some removed: the mapped volume and momentum equal a
+    plain scatter's to rounding, and the volume sums to the particles'."""
+    rng = np.random.default_rng(seed)
+    kind = np.zeros(SHAPE, dtype=np.int8)
+    kind[0, :] = kind[-1, :] = kind[:, 0] = kind[:, -1] = WALL
+    kind[10:14, 8:20] = WALL  # an inner wall block
+    geometry = np.zeros(16)
+    geometry[mapping.X0], geometry[mapping.Y0] = 0.0, 0.0
+    geometry[mapping.DX], geometry[mapping.DY] = DX, DY
+    n = 300
+    fields = np.zeros((N_FIELDS, n))
+    active = np.argwhere(kind == 0)
+    cells = active[rng.integers(len(active), size=n)]
+    fields[X] = (cells[:, 1] + rng.random(n) * 0.999) * DX
+    fields[Y] = (cells[:, 0] + rng.random(n) * 0.999) * DY
+    fields[H] = rng.uniform(0.01, 1.0, n)
+    spread = rng.choice([0.5, 2.0, 30.0, 400.0], size=n, p=[0.5, 0.2, 0.2, 0.1])
+    fields[VOL] = fields[H] * DX * DY * spread
+    fields[VX], fields[VY] = rng.normal(0.0, 3.0, (2, n))
+    fields[ZX], fields[ZY] = rng.normal(0.0, 0.3, (2, n))
+    status = np.zeros(n, dtype=np.int8)
+    status[rng.random(n) < 0.1] = REMOVED
+    volume = np.zeros(kind.size)
+    momentum = np.zeros(kind.size)
+    mapping.map_volume(fields, status, n, kind, geometry, volume, momentum)
+    expected_volume, expected_momentum = reference_scatter(fields, status, kind, geometry)
+    assert (volume[kind.ravel() == WALL] == 0.0).all()
+    np.testing.assert_allclose(volume, expected_volume, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(momentum, expected_momentum, rtol=1e-12, atol=1e-13)
+    live = status != REMOVED
+    assert volume.sum() == pytest.approx(fields[VOL, live].sum(), rel=1e-13)
