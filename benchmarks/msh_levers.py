@@ -15,6 +15,36 @@ mapping can be told apart from the flow:
   footprint for thin particles);
 * ``deposit_nearest``: every particle's volume to the node of its own cell.
 
+Measured on 2026-12-17 (2-core VM, NUMBA_NUM_THREADS=1; IoU best / calibrated / median,
+runout of the calibrated member; ``--lever NAME``):
+
+================  ====  ======================  ==========  ===========================
+lever             runs  engine IoU              runout (m)  calibrated, remapped deposit
+                        best / calib. / median  calibrated  bilinear / kernel 0.775 / 0.6
+================  ====  ======================  ==========  ===========================
+baseline            40  0.438 / 0.420 / 0.324   779         0.431 / 0.455 / 0.459
+spacing3.3          40  0.458 / 0.420 / 0.339   791         0.431 / - / -
+spacing2.5          40  0.466 / 0.409 / 0.358   712         0.413 / 0.413 / 0.407
+big (4 x 40)       160  0.467 / 0.378 / 0.310   842         0.432 / 0.407 / 0.414
+no_entrainment      40  0.366 / 0.324 / 0.225   767         0.332 / - / -
+es_low              60  0.411 / 0.385 / 0.268   776         0.402 / - / -
+wide               100  0.435 / 0.414 / 0.307   782         0.448 / 0.441 / 0.438
+narrow              40  0.440 / 0.440 / 0.353   801         0.448 / 0.450 / 0.460
+narrow2.5           40  0.449 / 0.444 / 0.393   801         0.437 / 0.449 / 0.447
+stop0               40  0.434 / 0.429 / 0.319   788         0.447 / - / -
+stop5               40  0.428 / 0.412 / 0.315   779         0.429 / - / -
+split2              40  0.453 / 0.425 / 0.339   772         0.438 / - / -
+jitter               9  0.429 / 0.429 / 0.420   779         0.445 / 0.459 / 0.460
+================  ====  ======================  ==========  ===========================
+
+``jitter`` (the calibrated member, tan_phi x 0.99 ... 1.01) spans IoU 0.406 to 0.429: a
+difference below about 0.02 between two levers is chance. No lever reaches 0.5. On the
+calibrated member, removing every false alarm more than one cell from the observed footprint
+would give 0.548, and the observed footprint grown by one cell scores 0.535: the flow is two to
+three times as wide as the observed one- to two-cell strip 100-400 m from the top, with a
+mapped peak depth of 3.8 m (median) on its falsely scoured nodes, i.e. the mass is there, not a
+mapping fringe; finer particles leave that band as it is.
+
 Usage (one process, one thread; about a minute of compilation the first time)::
 
     PYTHONPATH=. NUMBA_NUM_THREADS=1 python benchmarks/msh_levers.py --lever baseline
@@ -70,6 +100,12 @@ LEVERS = {
     "narrow": lever("around the calibrated member", strata=(1e-3, 2e-3), per_stratum=20,
                     ranges={"tan_phi": Uniform(0.6, 0.85), "pw_rel": Uniform(0.2, 0.8),
                             "hw_rel": Uniform(0.5, 1.0), "b_fact": LogUniform(5e-4, 5e-3)}),
+    "narrow2.5": lever("around the calibrated member, 16 particles a cell", spacing=2.5,
+                       strata=(1e-3, 2e-3), per_stratum=20,
+                       ranges={"tan_phi": Uniform(0.6, 0.85), "pw_rel": Uniform(0.2, 0.8),
+                               "hw_rel": Uniform(0.5, 1.0), "b_fact": LogUniform(5e-4, 5e-3)}),
+    "jitter": lever("the calibrated member with tan_phi x 0.99 to 1.01 (how much of an IoU "
+                    "is chance)", per_stratum=9, strata=(1e-3,)),
     "stop0": lever("no kinetic-energy stop (rest_speed only)", stop_kinetic_fraction=0.0),
     "stop5": lever("kinetic-energy stop at 5 % of the peak", stop_kinetic_fraction=0.05),
     "split2": lever("particle splitting up to 2x", max_particle_growth=2.0),
@@ -184,7 +220,7 @@ def remapped_deposits(sph):
     return out
 
 
-KERNEL_RATIOS = (1.3, 0.75)
+KERNEL_RATIOS = (1.3, 0.775, 0.6)
 REMAPS = ("deposit_bilinear", "deposit_nearest", *(f"deposit_kernel{r}" for r in KERNEL_RATIOS))
 REMAPPED = {}
 """The remapped deposits of each member, by its parameters (run_ensemble keeps only the
@@ -214,7 +250,32 @@ def landslide(coefficient, spacing, settings=None):
     return member
 
 
+JITTER = (0.99, 0.995, 0.998, 0.999, 1.0, 1.001, 1.002, 1.005, 1.01)
+"""Factors on tan_phi of the notebook's calibrated member (the ``jitter`` lever)."""
+CALIBRATED = {"tan_phi": 0.7901029574618961, "pw_rel": 0.49070099383245136,
+              "hw_rel": 0.7471765638857164, "b_fact": 0.0007706152330500211}
+"""The notebook's calibrated member (baseline member 10, E_s 1e-3)."""
+
+
+def jitter_table():
+    rows = [{**CALIBRATED, "tan_phi": CALIBRATED["tan_phi"] * f} for f in JITTER]
+    return pd.DataFrame(rows).rename_axis("member")
+
+
 def run_lever(name, members=None):
+    if name == "jitter":
+        table = jitter_table()
+        ensemble = run_ensemble(GRID, (SOURCE, THICKNESS), table,
+                                run_settings={"max_duration": 300.0}, serial=True,
+                                reductions=None, progress=False,
+                                fields=("runout__deposit_thickness", "runout__erosion_depth"),
+                                member_function=landslide(1e-3, None))
+        ensemble["parameter__entrainment_coefficient"] = ("member", np.full(len(table), 1e-3))
+        for remap in REMAPS:
+            ensemble[f"remap__{remap}"] = (("member", "y", "x"), np.array([
+                REMAPPED[_key(Frictional(**row), 1e-3)][remap].reshape(SHAPE)
+                for row in table.to_dict("records")]))
+        return ensemble
     spec = LEVERS[name]
     spacing, strata, ranges = spec["spacing"], spec["strata"], spec["ranges"]
     per_stratum = members or spec["per_stratum"]
@@ -270,6 +331,16 @@ def summarise(ensemble, deposit_field="runout__deposit_thickness", label="engine
     return ranked
 
 
+def print_jitter(ensemble):
+    """IoU and runout of each jittered copy of the calibrated member."""
+    change = terrain_change(THICKNESS.reshape(SHAPE), ensemble["runout__erosion_depth"].values,
+                            ensemble["runout__deposit_thickness"].values)
+    for k, factor in enumerate(JITTER):
+        footprint = np.abs(change[k].ravel()) > THRESHOLD
+        print(f"{'':20s}tan_phi x {factor:.3f}: IoU {iou(footprint):.3f}, runout "
+              f"{runout_length(footprint):.0f} m")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--lever", action="append", choices=sorted(LEVERS))
@@ -293,6 +364,8 @@ def main(argv=None):
             ensemble.drop_vars([v for v in ensemble.data_vars if ensemble[v].dtype.kind
                                 not in "biuf"]).to_netcdf(Path(args.save) / f"{name}.nc")
         summarise(ensemble)
+        if name == "jitter":
+            print_jitter(ensemble)
         for remap in REMAPS:
             summarise(ensemble, f"remap__{remap}", remap)
         sys.stdout.flush()
