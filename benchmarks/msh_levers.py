@@ -1,4 +1,4 @@
-"""What limits the footprint IoU of the Mt St Helens 2021 case (tutorials/03): levers, one at a time.
+"""What limits the footprint IoU of the Mt St Helens case (tutorials/03): levers, one at a time.
 
 Each lever is the notebook's calibration (``sample_parameters`` Latin hypercube stratified on
 the entrainment coefficient, ``run_ensemble``, ``rank_members`` on |terrain change| > 0.1 m)
@@ -64,8 +64,13 @@ from scipy import ndimage
 
 from landlab_sphflow import Frictional, SPHRunout
 from landlab_sphflow.coupling import terrain_change
-from landlab_sphflow.hazard import LogUniform, Uniform, rank_members, run_ensemble, \
-    sample_parameters
+from landlab_sphflow.hazard import (
+    LogUniform,
+    Uniform,
+    rank_members,
+    run_ensemble,
+    sample_parameters,
+)
 from landlab_sphflow.io import read_esri_ascii
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -244,8 +249,8 @@ def landslide(coefficient, spacing, settings=None):
         sph.run_one_step()
         remapped = remapped_deposits(sph)
         engine = grid.at_node["runout__deposit_thickness"]
-        assert np.allclose(remapped["deposit_kernel1.3"], engine, atol=1e-9 * max(engine.max(), 1.0)), \
-            np.abs(remapped["deposit_kernel1.3"] - engine).max()
+        error = np.abs(remapped["deposit_kernel1.3"] - engine).max()
+        assert error <= 1e-9 * max(engine.max(), 1.0), error  # the remap is the engine's
         REMAPPED[_key(keywords["rheology"], coefficient)] = remapped
         return sph
     return member
