@@ -48,8 +48,9 @@ def event_run(tree, results):
     """The parabola event's result dict in a fresh process on ``tree`` (warm cache)."""
     env = dict(os.environ, PYTHONPATH=tree)
     code = EVENT.format(here=str(HERE), results=str(results))
+    # from the tree itself: ``python -c`` puts the working folder first on sys.path
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True)
+                         text=True, check=True, cwd=tree)
     result = json.loads(out.stdout.strip().splitlines()[-1])
     if not result["package"].startswith(os.path.abspath(tree)):
         raise RuntimeError(f"{tree}: the child imported {result['package']}")

@@ -6,7 +6,7 @@ import pytest
 
 from landlab_sphflow.particles import N_FIELDS, REMOVED, VOL, VX, VY, ZX, ZY, H, X, Y
 from landlab_sphflow.sph import mapping
-from landlab_sphflow.sph.kernels import SUPPORT, kernel_w
+from landlab_sphflow.sph.kernels import kernel_w
 from landlab_sphflow.terrain import WALL
 
 SHAPE = (37, 29)
