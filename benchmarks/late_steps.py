@@ -3,11 +3,12 @@
     python benchmarks/late_steps.py [max_particle_growth]
 
 Steps the demo's saturated case (``sphflow demo``'s set-up, 5880 particles) in chunks of
-one simulated second until the mass is at rest and prints the engine's wall time per
+``CHUNK_STEPS`` engine steps until the mass is at rest and prints the engine's wall time per
 particle-step over the first and the last quarter of its steps, and their ratio
-(late / early). The flow thins into a sheet as
-it spreads over the fan: a smoothing length that grew with V/h made its late steps cost
-about three times the early ones.
+(late / early). Chunks of a fixed number of steps, not of simulated time: the first
+seconds take only a few steps each, and a chunk's fixed costs would then weigh on the early
+figure. The flow thins into a sheet as it spreads over the fan: a smoothing length that grew
+with V/h made its late steps cost about three times the early ones.
 """
 import sys
 
@@ -15,6 +16,8 @@ import numpy as np
 
 from landlab_sphflow import Frictional, SPHRunout
 from landlab_sphflow.examples import tuostolo_basin
+
+CHUNK_STEPS = 25
 
 
 def main(growth):
@@ -24,13 +27,11 @@ def main(growth):
                     particle_spacing=2.5, max_particle_growth=growth)
     sph.run_one_step(dt=1e-3)  # compile (or load) outside the timing
     chunks = []  # (steps, particles, wall)
-    while not sph.at_rest and sph.elapsed_time < 300.0:
-        steps, n, wall = sph.n_steps, sph.n_particles, sph._sim.wall_time
-        sph.run_one_step(dt=1.0)
-        # the engine's own stepping time (the grid fields written after each call are not
-        # a step's cost)
-        chunks.append((sph.n_steps - steps, 0.5 * (n + sph.n_particles),
-                       sph._sim.wall_time - wall))
+    sim = sph._sim  # the engine's own stepping (the grid fields are written by calls)
+    while not sim.at_rest and sim.time < 300.0:
+        steps, n, wall = sim.n_steps, sim.state.n, sim.wall_time
+        sim.run(300.0, max_steps=CHUNK_STEPS, stop_at_rest=False)
+        chunks.append((sim.n_steps - steps, 0.5 * (n + sim.state.n), sim.wall_time - wall))
     steps = np.array([c[0] for c in chunks], dtype=float)
     cost = np.array([c[2] / max(c[0] * c[1], 1.0) for c in chunks])
     cumulative = np.cumsum(steps) / steps.sum()
