@@ -45,6 +45,9 @@ def main(growth):
           f"{sph.n_particles} particles at the end")
     print(f"  early quarter {1e9 * e:.0f} ns per particle-step, late quarter {1e9 * lt:.0f}: "
           f"late / early = {lt / e:.2f}")
+    # the median chunk of each quarter: the shared VM's slow spells move the means
+    print(f"  median chunk: early {1e9 * np.median(early):.0f} ns, late "
+          f"{1e9 * np.median(late):.0f}: late / early = {np.median(late) / np.median(early):.2f}")
 
 
 if __name__ == "__main__":
