@@ -1,6 +1,7 @@
 """Particles to nodes (sph/mapping.py): the parallel kernel scatter against a plain one."""
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -56,19 +57,16 @@ def reference_scatter(fields, status, kind, geometry):
     return volume, momentum
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_kernel_scatter_matches_a_plain_one_and_conserves_volume(seed):
-    """Random particles, a third of them wider than a cell (up to past the footprint cap,
-    near the edges and next to walls), some removed: the mapped volume and momentum equal a
-    plain scatter's to rounding, and the volume sums to the particles'."""
+def random_case(seed, n=300):
+    """A walled grid with an inner wall block and random particles on its active cells, a
+    third of them wider than a cell (up to past the footprint cap), some removed."""
     rng = np.random.default_rng(seed)
     kind = np.zeros(SHAPE, dtype=np.int8)
     kind[0, :] = kind[-1, :] = kind[:, 0] = kind[:, -1] = WALL
-    kind[10:14, 8:20] = WALL  # an inner wall block
+    kind[10:14, 8:20] = WALL
     geometry = np.zeros(16)
     geometry[mapping.X0], geometry[mapping.Y0] = 0.0, 0.0
     geometry[mapping.DX], geometry[mapping.DY] = DX, DY
-    n = 300
     fields = np.zeros((N_FIELDS, n))
     active = np.argwhere(kind == 0)
     cells = active[rng.integers(len(active), size=n)]
@@ -81,12 +79,41 @@ def test_kernel_scatter_matches_a_plain_one_and_conserves_volume(seed):
     fields[ZX], fields[ZY] = rng.normal(0.0, 0.3, (2, n))
     status = np.zeros(n, dtype=np.int8)
     status[rng.random(n) < 0.1] = REMOVED
+    return fields, status, kind, geometry
+
+
+def mapped(fields, status, kind, geometry):
     volume = np.zeros(kind.size)
     momentum = np.zeros(kind.size)
-    mapping.map_volume(fields, status, n, kind, geometry, volume, momentum)
+    mapping.map_volume(fields, status, fields.shape[1], kind, geometry, volume, momentum)
+    return volume, momentum
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_kernel_scatter_matches_a_plain_one_and_conserves_volume(seed):
+    """Random particles near edges and walls: the mapped volume and momentum equal a plain
+    scatter's to rounding, walls get nothing, and the volume sums to the particles'."""
+    fields, status, kind, geometry = random_case(seed)
+    volume, momentum = mapped(fields, status, kind, geometry)
     expected_volume, expected_momentum = reference_scatter(fields, status, kind, geometry)
     assert (volume[kind.ravel() == WALL] == 0.0).all()
     np.testing.assert_allclose(volume, expected_volume, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(momentum, expected_momentum, rtol=1e-12, atol=1e-13)
     live = status != REMOVED
     assert volume.sum() == pytest.approx(fields[VOL, live].sum(), rel=1e-13)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
+def test_kernel_scatter_is_the_same_on_one_and_two_threads():
+    """The bands of node rows sum each node's particles in index order: bit for bit the
+    same sums whatever the threads (3,000 particles, most of them wide)."""
+    case = random_case(7, n=3000)
+    previous = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = mapped(*case)
+        numba.set_num_threads(2)
+        two = mapped(*case)
+    finally:
+        numba.set_num_threads(previous)
+    assert np.array_equal(one[0], two[0]) and np.array_equal(one[1], two[1])
