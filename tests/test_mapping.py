@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from landlab_sphflow.particles import N_FIELDS, REMOVED, VOL, VX, VY, ZX, ZY, H, X, Y
-from landlab_sphflow.sph import mapping
+from landlab_sphflow.sph import kernel_scatter, mapping
 from landlab_sphflow.sph.kernels import kernel_w
 from landlab_sphflow.terrain import WALL
 
@@ -42,7 +42,7 @@ def reference_scatter(fields, status, kind, geometry):
             volume[r * n_cols + c] += fields[VOL, i] * w / total
             momentum[r * n_cols + c] += fields[VOL, i] * w / total * speed
     for i, speed in wide:
-        row_lo, row_hi, col_lo, col_hi, ell = mapping.footprint(fields, i, geometry)
+        row_lo, row_hi, col_lo, col_hi, ell = kernel_scatter.footprint(fields, i, geometry)
         weights = {}
         for r in range(row_lo, row_hi + 1):
             for c in range(col_lo, col_hi + 1):

@@ -1,0 +1,226 @@
+"""The kernel scatter: particles wider than a cell spread over the nodes of their footprint.
+
+A particle in a thin sheet, whose neighbours lie further apart than the nodes, is mapped
+with the Wendland kernel of a smoothing length 1.3 sqrt(V/h) (its spacing; between
+``MIN_FOOTPRINT`` and ``MAX_FOOTPRINT`` node spacings), its weights renormalised over the
+nodes that are not walls so that its volume is kept exactly. The scatter runs in bands of
+node rows, each summing its particles in index order: the sums of a serial scatter, on any
+number of threads. :mod:`.mapping` maps the particles within a cell and calls this.
+"""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..layout import DX, DY, X0, Y0
+from ..particles import VOL, VX, VY, ZX, ZY, H, X, Y
+from ..terrain import WALL
+from .boundaries import node_of
+from .kernels import SMOOTHING_RATIO, SUPPORT, kernel_constants, kernel_w_from
+from .rates import surface_speed
+
+MIN_FOOTPRINT = 0.5
+MAX_FOOTPRINT = 4.0
+"""Bounds of a particle's mapping smoothing length, in node spacings."""
+
+
+@njit(cache=True, inline="always")
+def footprint(fields, i, geometry):
+    """Window of nodes and smoothing length over which particle ``i`` is mapped."""
+    cell = min(geometry[DX], geometry[DY])
+    ell = SMOOTHING_RATIO * math.sqrt(fields[VOL, i] / fields[H, i])
+    ell = min(max(ell, MIN_FOOTPRINT * cell), MAX_FOOTPRINT * cell)
+    reach = SUPPORT * ell
+    x = fields[X, i]
+    y = fields[Y, i]
+    col_lo = int(math.ceil((x - reach - geometry[X0]) / geometry[DX]))
+    col_hi = int(math.floor((x + reach - geometry[X0]) / geometry[DX]))
+    row_lo = int(math.ceil((y - reach - geometry[Y0]) / geometry[DY]))
+    row_hi = int(math.floor((y + reach - geometry[Y0]) / geometry[DY]))
+    return row_lo, row_hi, col_lo, col_hi, ell
+
+
+@njit(cache=True, inline="always")
+def own_cell_node(fields, i, kind, geometry, value, volume, momentum):
+    """Add all of particle i's volume to the node of its own cell (a live particle is in
+    an active cell, on the grid)."""
+    row, col = node_of(geometry, kind.shape[0], kind.shape[1], fields[X, i], fields[Y, i])
+    node = row * kind.shape[1] + col
+    volume[node] += fields[VOL, i]
+    momentum[node] += fields[VOL, i] * value
+
+
+ROW_NODES = 2 * int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 2
+"""More than the most nodes in a row, or rows, of a kernel footprint."""
+SLOT = ROW_NODES * ROW_NODES
+"""Room for one particle's footprint weights."""
+
+
+@njit(cache=True, inline="always")
+def chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols):
+    """Columns of row ``row`` of a footprint ``[col_lo, col_hi]`` that are on the grid and
+    can lie within ``reach`` of (x, y), with a node to spare on each side (the nodes left
+    out all weigh exactly zero). An empty range has lo > hi."""
+    dy = geometry[Y0] + row * geometry[DY] - y
+    room = reach * reach - dy * dy
+    if room <= 0.0:
+        return 0, -1
+    half = math.sqrt(room)
+    lo = max(int(math.floor((x - half - geometry[X0]) / geometry[DX])), col_lo, 0)
+    hi = min(int(math.ceil((x + half - geometry[X0]) / geometry[DX])), col_hi, n_cols - 1)
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
+def row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out):
+    """Kernel weights of the nodes ``lo`` .. ``hi`` (on the grid) of row ``row`` for a
+    particle at (x, y) into ``out[0 : hi - lo + 1]``, 0 on walls (a loop without
+    branches: SIMD lanes)."""
+    dy = geometry[Y0] + row * geometry[DY] - y
+    dy2 = dy * dy
+    for col in range(lo, hi + 1):
+        dx = geometry[X0] + col * geometry[DX] - x
+        w = kernel_w_from(math.sqrt(dx * dx + dy2), inv_support, w_norm)
+        out[col - lo] = w if kind[row, col] != WALL else 0.0
+
+
+@njit(cache=True)
+def kernel_scale(fields, i, kind, geometry, slot):
+    """Particle i's volume over the sum of its kernel weights at the nodes of its
+    footprint (0 if no node that is not a wall is in reach). The weights are kept in
+    ``slot`` (``ROW_NODES**2``), row r of the footprint (from its first row on the grid)
+    from ``r * ROW_NODES`` on, for :func:`spread_kernel_rows`."""
+    n_rows, n_cols = kind.shape
+    x = fields[X, i]
+    y = fields[Y, i]
+    row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
+    inv_support, w_norm, _ = kernel_constants(ell)
+    reach = SUPPORT * ell
+    first = max(row_lo, 0)
+    total = 0.0
+    for row in range(first, min(row_hi, n_rows - 1) + 1):
+        lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
+        out = slot[(row - first) * ROW_NODES:]
+        row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out)
+        for k in range(hi - lo + 1):  # in order: the sum of a node-by-node loop, bit for bit
+            total += out[k]
+    return fields[VOL, i] / total if total > 0.0 else 0.0
+
+
+@njit(cache=True)
+def footprint_rows(fields, i, kind, geometry, scale):
+    """Rows of nodes particle i adds to: its footprint's, on the grid, or its own cell's
+    row if it has no node in reach (``scale`` 0)."""
+    if scale == 0.0:
+        row, _ = node_of(geometry, kind.shape[0], kind.shape[1], fields[X, i], fields[Y, i])
+        return row, row
+    row_lo, row_hi, _, _, _ = footprint(fields, i, geometry)
+    return max(row_lo, 0), min(row_hi, kind.shape[0] - 1)
+
+
+@njit(cache=True)
+def spread_kernel_rows(fields, i, kind, geometry, scale, first, last, volume, momentum, slot):
+    """Add particle i's share (volume x kernel weight x ``scale``, and that x its speed)
+    to the nodes of its footprint in rows ``first`` .. ``last`` (on the grid), the weights
+    read from ``slot`` (:func:`kernel_scale`); with ``scale`` 0 all its volume to its own
+    cell's node if that lies in those rows."""
+    speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
+    n_cols = kind.shape[1]
+    if scale == 0.0:
+        row, _ = node_of(geometry, kind.shape[0], n_cols, fields[X, i], fields[Y, i])
+        if first <= row <= last:
+            own_cell_node(fields, i, kind, geometry, speed, volume, momentum)
+        return
+    x = fields[X, i]
+    y = fields[Y, i]
+    row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
+    reach = SUPPORT * ell
+    top = max(row_lo, 0)
+    for row in range(max(row_lo, first), min(row_hi, last, kind.shape[0] - 1) + 1):
+        lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
+        base = row * n_cols + lo
+        offset = (row - top) * ROW_NODES
+        for k in range(hi - lo + 1):  # a zero share adds nothing, bit for bit
+            share = scale * slot[offset + k]
+            volume[base + k] += share
+            momentum[base + k] += share * speed
+
+
+BAND_ROWS = 8
+"""Rows of nodes per band of the parallel kernel scatter."""
+SCALE_CHUNKS = 64
+"""Chunks of particles the normalisations are shared out in (one scratch row each)."""
+
+
+@njit(cache=True)
+def scale_chunk(fields, wide, kind, geometry, first, last, scale, bands, weights):
+    """For the particles ``wide[first:last]``: ``scale`` (:func:`kernel_scale`, the
+    weights of particle k in ``weights[k * SLOT:]``) and the first and last band of rows
+    each reaches (``bands[0]``, ``bands[1]``)."""
+    for k in range(first, last):
+        scale[k] = kernel_scale(fields, wide[k], kind, geometry, weights[k * SLOT:(k + 1) * SLOT])
+        lo, hi = footprint_rows(fields, wide[k], kind, geometry, scale[k])
+        bands[0, k] = lo // BAND_ROWS
+        bands[1, k] = hi // BAND_ROWS
+
+
+@njit(cache=True)
+def list_by_band(bands, n_bands):
+    """``(band_start, entries)``: the particles reaching band b are
+    ``entries[band_start[b]:band_start[b + 1]]``, in ascending order."""
+    m = bands.shape[1]
+    band_start = np.zeros(n_bands + 1, dtype=np.int64)
+    for k in range(m):
+        for b in range(bands[0, k], bands[1, k] + 1):
+            band_start[b + 1] += 1
+    for b in range(n_bands):
+        band_start[b + 1] += band_start[b]
+    entries = np.empty(band_start[n_bands], dtype=np.int64)
+    fill = band_start[:-1].copy()
+    for k in range(m):
+        for b in range(bands[0, k], bands[1, k] + 1):
+            entries[fill[b]] = k
+            fill[b] += 1
+    return band_start, entries
+
+
+@njit(cache=True)
+def spread_band(fields, wide, kind, geometry, scale, band, band_start, entries, volume,
+                momentum, weights):
+    """Add the particles listed for band ``band`` to its rows, in list order."""
+    first = band * BAND_ROWS
+    for e in range(band_start[band], band_start[band + 1]):
+        k = entries[e]
+        spread_kernel_rows(fields, wide[k], kind, geometry, scale[k], first,
+                           first + BAND_ROWS - 1, volume, momentum,
+                           weights[k * SLOT:(k + 1) * SLOT])
+
+
+@njit(cache=True, parallel=True)
+def spread_wide(fields, wide, kind, geometry, volume, momentum):
+    """Add the particles ``wide`` (indices, ascending) to the nodes within their kernel
+    footprints, in parallel and with the sums of a serial scatter.
+
+    Kernel weights are renormalised over the nodes that are not walls (a particle with
+    none in reach gives all to its own cell's node). The normalisations come first, in
+    chunks of particles, which keep each particle's weights; then the rows of nodes are
+    cut into bands of ``BAND_ROWS``, each band lists the particles that reach it in index
+    order and one thread adds them to its rows. Every node thus sums its particles in
+    index order whatever the threads. (The loop bodies are calls: numba's parallel loops
+    compile slowly in proportion to them.)
+    """
+    m = len(wide)
+    scale = np.empty(m)
+    bands = np.empty((2, m), dtype=np.int64)
+    weights = np.empty(m * SLOT)  # only the part each footprint needs is ever touched
+    per_chunk = (m + SCALE_CHUNKS - 1) // SCALE_CHUNKS
+    for chunk in prange(SCALE_CHUNKS):
+        scale_chunk(fields, wide, kind, geometry, min(chunk * per_chunk, m),
+                    min((chunk + 1) * per_chunk, m), scale, bands, weights)
+    n_bands = (kind.shape[0] + BAND_ROWS - 1) // BAND_ROWS
+    band_start, entries = list_by_band(bands, n_bands)
+    half = (n_bands + 1) // 2
+    for p in prange(n_bands):
+        # even bands first, then odd ones: neighbouring bands go to different threads
+        spread_band(fields, wide, kind, geometry, scale, 2 * p if p < half else
+                    2 * (p - half) + 1, band_start, entries, volume, momentum, weights)
