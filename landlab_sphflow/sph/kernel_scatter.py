@@ -51,9 +51,7 @@ def own_cell_node(fields, i, kind, geometry, value, volume, momentum):
 
 
 ROW_NODES = 2 * int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 2
-"""More than the most nodes in a row, or rows, of a kernel footprint."""
-SLOT = ROW_NODES * ROW_NODES
-"""Room for one particle's footprint weights."""
+"""Most nodes in a row of a kernel footprint."""
 
 
 @njit(cache=True, inline="always")
@@ -85,22 +83,19 @@ def row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out):
 
 
 @njit(cache=True)
-def kernel_scale(fields, i, kind, geometry, slot):
+def kernel_scale(fields, i, kind, geometry, out):
     """Particle i's volume over the sum of its kernel weights at the nodes of its
-    footprint (0 if no node that is not a wall is in reach). The weights are kept in
-    ``slot`` (``ROW_NODES**2``), row r of the footprint (from its first row on the grid)
-    from ``r * ROW_NODES`` on, for :func:`spread_kernel_rows`."""
+    footprint (0 if no node that is not a wall is in reach); ``out``: ``ROW_NODES`` of
+    scratch."""
     n_rows, n_cols = kind.shape
     x = fields[X, i]
     y = fields[Y, i]
     row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
     inv_support, w_norm, _ = kernel_constants(ell)
     reach = SUPPORT * ell
-    first = max(row_lo, 0)
     total = 0.0
-    for row in range(first, min(row_hi, n_rows - 1) + 1):
+    for row in range(max(row_lo, 0), min(row_hi, n_rows - 1) + 1):
         lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
-        out = slot[(row - first) * ROW_NODES:]
         row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out)
         for k in range(hi - lo + 1):  # in order: the sum of a node-by-node loop, bit for bit
             total += out[k]
@@ -119,11 +114,11 @@ def footprint_rows(fields, i, kind, geometry, scale):
 
 
 @njit(cache=True)
-def spread_kernel_rows(fields, i, kind, geometry, scale, first, last, volume, momentum, slot):
+def spread_kernel_rows(fields, i, kind, geometry, scale, first, last, volume, momentum, out):
     """Add particle i's share (volume x kernel weight x ``scale``, and that x its speed)
-    to the nodes of its footprint in rows ``first`` .. ``last`` (on the grid), the weights
-    read from ``slot`` (:func:`kernel_scale`); with ``scale`` 0 all its volume to its own
-    cell's node if that lies in those rows."""
+    to the nodes of its footprint in rows ``first`` .. ``last`` (on the grid); with
+    ``scale`` 0 all its volume to its own cell's node if that lies in those rows.
+    ``out``: ``ROW_NODES`` of scratch."""
     speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
     n_cols = kind.shape[1]
     if scale == 0.0:
@@ -134,14 +129,14 @@ def spread_kernel_rows(fields, i, kind, geometry, scale, first, last, volume, mo
     x = fields[X, i]
     y = fields[Y, i]
     row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
+    inv_support, w_norm, _ = kernel_constants(ell)
     reach = SUPPORT * ell
-    top = max(row_lo, 0)
     for row in range(max(row_lo, first), min(row_hi, last, kind.shape[0] - 1) + 1):
         lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
+        row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out)
         base = row * n_cols + lo
-        offset = (row - top) * ROW_NODES
         for k in range(hi - lo + 1):  # a zero share adds nothing, bit for bit
-            share = scale * slot[offset + k]
+            share = scale * out[k]
             volume[base + k] += share
             momentum[base + k] += share * speed
 
@@ -153,12 +148,12 @@ SCALE_CHUNKS = 64
 
 
 @njit(cache=True)
-def scale_chunk(fields, wide, kind, geometry, first, last, scale, bands, weights):
-    """For the particles ``wide[first:last]``: ``scale`` (:func:`kernel_scale`, the
-    weights of particle k in ``weights[k * SLOT:]``) and the first and last band of rows
-    each reaches (``bands[0]``, ``bands[1]``)."""
+def scale_chunk(fields, wide, kind, geometry, first, last, scale, bands):
+    """For the particles ``wide[first:last]``: ``scale`` (:func:`kernel_scale`) and the
+    first and last band of rows each reaches (``bands[0]``, ``bands[1]``)."""
+    out = np.empty(ROW_NODES)
     for k in range(first, last):
-        scale[k] = kernel_scale(fields, wide[k], kind, geometry, weights[k * SLOT:(k + 1) * SLOT])
+        scale[k] = kernel_scale(fields, wide[k], kind, geometry, out)
         lo, hi = footprint_rows(fields, wide[k], kind, geometry, scale[k])
         bands[0, k] = lo // BAND_ROWS
         bands[1, k] = hi // BAND_ROWS
@@ -186,14 +181,14 @@ def list_by_band(bands, n_bands):
 
 @njit(cache=True)
 def spread_band(fields, wide, kind, geometry, scale, band, band_start, entries, volume,
-                momentum, weights):
+                momentum):
     """Add the particles listed for band ``band`` to its rows, in list order."""
+    out = np.empty(ROW_NODES)
     first = band * BAND_ROWS
     for e in range(band_start[band], band_start[band + 1]):
         k = entries[e]
         spread_kernel_rows(fields, wide[k], kind, geometry, scale[k], first,
-                           first + BAND_ROWS - 1, volume, momentum,
-                           weights[k * SLOT:(k + 1) * SLOT])
+                           first + BAND_ROWS - 1, volume, momentum, out)
 
 
 @njit(cache=True, parallel=True)
@@ -203,24 +198,22 @@ def spread_wide(fields, wide, kind, geometry, volume, momentum):
 
     Kernel weights are renormalised over the nodes that are not walls (a particle with
     none in reach gives all to its own cell's node). The normalisations come first, in
-    chunks of particles, which keep each particle's weights; then the rows of nodes are
-    cut into bands of ``BAND_ROWS``, each band lists the particles that reach it in index
-    order and one thread adds them to its rows. Every node thus sums its particles in
-    index order whatever the threads. (The loop bodies are calls: numba's parallel loops
-    compile slowly in proportion to them.)
+    chunks of particles; then the rows of nodes are cut into bands of ``BAND_ROWS``, each
+    band lists the particles that reach it in index order and one thread adds them to its
+    rows. Every node thus sums its particles in index order whatever the threads. (The
+    loop bodies are calls: numba's parallel loops compile slowly in proportion to them.)
     """
     m = len(wide)
     scale = np.empty(m)
     bands = np.empty((2, m), dtype=np.int64)
-    weights = np.empty(m * SLOT)  # only the part each footprint needs is ever touched
     per_chunk = (m + SCALE_CHUNKS - 1) // SCALE_CHUNKS
     for chunk in prange(SCALE_CHUNKS):
         scale_chunk(fields, wide, kind, geometry, min(chunk * per_chunk, m),
-                    min((chunk + 1) * per_chunk, m), scale, bands, weights)
+                    min((chunk + 1) * per_chunk, m), scale, bands)
     n_bands = (kind.shape[0] + BAND_ROWS - 1) // BAND_ROWS
     band_start, entries = list_by_band(bands, n_bands)
     half = (n_bands + 1) // 2
     for p in prange(n_bands):
         # even bands first, then odd ones: neighbouring bands go to different threads
         spread_band(fields, wide, kind, geometry, scale, 2 * p if p < half else
-                    2 * (p - half) + 1, band_start, entries, volume, momentum, weights)
+                    2 * (p - half) + 1, band_start, entries, volume, momentum)
