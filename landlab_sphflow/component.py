@@ -364,7 +364,9 @@ class SPHRunout(Component):
 
     @property
     def n_particles(self):
-        """Number of particles seeded."""
+        """Number of particles the run has had: those seeded and the daughters of splits
+        (those since merged or gone through an open boundary included; ``particles``
+        holds the ones left)."""
         return self._sim.state.n
 
     @property

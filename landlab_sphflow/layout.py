@@ -18,9 +18,11 @@ G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED, STOP_KINETIC, SPEED_LIMIT, DT_FLOOR, 
 # Simulation.law: smoothing length ell = ell0 * (V / (area h))**alpha clipped to [min, max];
 # the fraction of its own kernel weight each particle's depth leaves out
 # (sph.kernels.lattice_self_correction); the area (in seeding cells) past which a particle
-# splits, how many times it may, and the most particles a run may hold (sph.splitting)
-ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX, SELF_DEPTH, SPLIT_AREA, SPLIT_GENERATIONS, MAX_PARTICLES = (
-    range(9))
+# splits, how many times it may, and the most particles a run may hold (sph.splitting);
+# the area (in seeding cells) below which a particle merges with its neighbours, 0 for
+# never, and the largest volume a merge may make (m**3) (sph.merging)
+(ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX, SELF_DEPTH, SPLIT_AREA, SPLIT_GENERATIONS, MAX_PARTICLES,
+ MERGE_AREA, MERGE_VOLUME) = range(11)
 
 # Terrain.geometry: the lower-left node, the node spacings, 1.0 if any node is a wall
 X0, Y0, DX, DY, HAS_WALLS = range(5)
@@ -72,6 +74,7 @@ Erosion = namedtuple("Erosion", ["coefficient", "erodible_volume", "eroded_volum
 """Entrainment: the coefficient (1/m; 0 is none), the volume each node may still lose and
 the volume it lost."""
 
-Clock = namedtuple("Clock", ["t", "t_end", "dt", "max_steps", "stop_at_rest"])
-"""One call of the step loop: the time, where to stop, the next step, the most steps, and
-whether the event ends once the mass is at rest."""
+Clock = namedtuple("Clock", ["t", "t_end", "dt", "max_steps", "stop_at_rest", "step"])
+"""One call of the step loop: the time, where to stop, the next step, the most steps,
+whether the event ends once the mass is at rest, and the steps taken before the call (the
+passes that run every so many steps count from the start of the run)."""

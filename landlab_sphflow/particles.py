@@ -4,8 +4,9 @@ Rows are addressed by the module constants below (compile-time constants in numb
 Columns ``[0, n)`` are real particles; the columns after them hold the mirror ghosts that
 the engine rebuilds every step. The engine reorders the real particles by cell now and
 then, for memory locality; row ``PID`` keeps each particle's original index. ``status``
-says whether a particle flows, rests or has left the domain (its volume is then in the
-outflow ledger).
+says whether a particle flows, rests or is gone: it left the domain (its volume is then in
+the outflow ledger) or was merged into another (its volume is then zero,
+:mod:`~landlab_sphflow.sph.merging`).
 """
 import mmap
 
@@ -148,6 +149,13 @@ class ParticleState:
     @property
     def live(self):
         return self.status[: self.n] != REMOVED
+
+    @property
+    def merged_ids(self):
+        """Ids of the particles merged into others (gone with no volume: one that left the
+        domain keeps the volume it carried out), in column order."""
+        gone = (self.status[: self.n] == REMOVED) & (self.fields[VOL, : self.n] == 0.0)
+        return self.fields[PID, : self.n][gone].astype(np.int64)
 
     def to_dataset(self):
         """Real particles still in the domain as an ``xarray.Dataset`` (one row each).

@@ -52,6 +52,12 @@ SPLIT_AREA = 2.0
 """A flowing particle splits once its column covers this many seeding cells."""
 SPLIT_GENERATIONS = 3
 """Times a particle's line may split: a seeded particle ends as at most 4**3 = 64."""
+MERGE_AREA = 0.4
+"""A particle merges with its neighbours once its column covers less than this many seeding
+cells (:mod:`~landlab_sphflow.sph.merging`)."""
+MERGE_GROWTH = 4.0
+"""A merge makes no particle larger than this many times the mean seeded volume: should a
+deposit be set moving again, its particles map no coarser than that onto thinner flow."""
 STEPS_PER_CALL = 100
 """Steps of one call of the engine: between two, the driver books the chunk, delivers
 signals that came during it and checks the limits and the wall clock."""
@@ -88,6 +94,9 @@ class Simulation:
         E_s (1/m) of the erosion law e = E_s h |v| (:mod:`~landlab_sphflow.sph.entrainment`).
     erodible_volume : ndarray, optional
         Bed volume (m**3) that can be eroded at each node (flat); none without it.
+    merge_area : float, optional
+        Particles merge where their columns cover less than this many seeding cells
+        (:mod:`~landlab_sphflow.sph.merging`); 0: never.
 
     Raises
     ------
@@ -99,7 +108,7 @@ class Simulation:
     def __init__(self, terrain, x, y, volume, spacing, rheology, density, fluid_density,
                  depth_threshold, rest_speed=1e-3, stop_kinetic_fraction=0.0,
                  max_particle_growth=1.0, saturation=None, entrainment_coefficient=0.0,
-                 erodible_volume=None):
+                 erodible_volume=None, merge_area=MERGE_AREA):
         self.terrain = terrain
         self.rheology = rheology
         ell0 = SMOOTHING_RATIO * spacing
@@ -113,9 +122,10 @@ class Simulation:
              stop_kinetic_fraction, math.inf, 0.0, math.inf],
             dtype=np.float64,
         )
-        self.law = np.array(  # at layout.ELL0 .. MAX_PARTICLES
+        self.law = np.array(  # at layout.ELL0 .. MERGE_VOLUME
             [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0,
-             SELF_DEPTH_CORRECTION, SPLIT_AREA, SPLIT_GENERATIONS, max_particles]
+             SELF_DEPTH_CORRECTION, SPLIT_AREA, SPLIT_GENERATIONS, max_particles,
+             merge_area, MERGE_GROWTH * float(np.mean(volume)) if len(x) else 0.0]
         )
         self.rheo_kind, self.rheo = rheology.engine_parameters()
         # the in-plane stress passes are compiled and run only for a rheology that has one
@@ -246,7 +256,7 @@ class Simulation:
         """One call of the engine, booked; returns the steps it took."""
         s = self.state
         clock = Clock(float(self.time), float(t_end), float(self._dt), int(chunk),
-                      bool(stop_at_rest))
+                      bool(stop_at_rest), int(self.n_steps))
         (self.time, self._dt, steps, outflow, self.at_rest, s.pair_lists, s.n,
          s.next_id) = advance(s.arrays, s.n, s.next_id, s.pair_lists, self.terrain.arrays,
                               self.parameters, self.accumulators, self.erosion, clock)

@@ -15,7 +15,8 @@ total (volume-weighted, so per unit density: m**5/s**2):
   part). It is small against the others (about 0.5 g h0 against g times the drop);
 * outflow: a particle that has left the domain since the last chunk is booked with the
   energy it had at the end of the previous chunk (a lower estimate of what it carried out
-  when it is accelerating; short chunks keep the difference small).
+  when it is accelerating; short chunks keep the difference small). A particle merged into
+  another is not outflow: its energy is in the one that absorbed it.
 
 Normalisation: a gain is expressed as a fraction of the **available energy**, E_0 - E_floor,
 E_0 the initial total and E_floor the least total the mass could ever have: all of it at
@@ -67,6 +68,12 @@ def engine_terrain(sph):
     z = np.asarray(grid.at_node["topographic__elevation"], dtype=float).reshape(grid.shape)
     return Terrain(z, node_kinds(grid).reshape(grid.shape), float(grid.x_of_node[0]),
                    float(grid.y_of_node[0]), grid.dx, grid.dy)
+
+
+def merged_ids(sph):
+    """Ids of the component's particles merged into others so far
+    (:mod:`landlab_sphflow.sph.merging`)."""
+    return sph._sim.state.merged_ids
 
 
 @njit(cache=True)
@@ -267,7 +274,9 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
         start = time.perf_counter()
         ds = sph.particles
         ids = ds["particle"].values
-        size = max(int(ids.max()) + 1 if ids.size else 0, tracked["alive"].size)
+        merged = merged_ids(sph)
+        size = max(int(ids.max()) + 1 if ids.size else 0, tracked["alive"].size,
+                   int(merged.max()) + 1 if merged.size else 0)
         for key, values in tracked.items():
             if values.size < size:
                 tracked[key] = np.concatenate([values, np.zeros(size - values.size,
@@ -278,10 +287,13 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
         volume = e["volume"]
         now = np.zeros(size, dtype=bool)
         now[ids] = True
+        # a merged particle's energy went to the one that absorbed it: not outflow
+        now[merged] = True
         gone = alive & ~now
         booked[0] += float(last[gone].sum())
         booked[1] += float(last_potential[gone].sum())
         alive[:] = now
+        alive[merged] = False
         specific = e["potential"] + e["kinetic"] + e["depth"]
         last[ids] = volume * specific
         last_potential[ids] = volume * e["potential"]

@@ -13,6 +13,8 @@ from landlab import RasterModelGrid
 from landlab_sphflow import Bingham, Frictional, SPHRunout, Voellmy
 from landlab_sphflow.particles import P1, VOL, VX, VY, H, X, Y
 
+from .energy import merged_ids
+
 OUTPUTS = [name for name, meta in SPHRunout._info.items() if meta["intent"] == "out"]
 VOLUME_TOLERANCE = 1e-10
 
@@ -180,9 +182,9 @@ def check_state(grid, sph, expected_volume):
     assert balance.outflow >= 0.0
     status = grid.status_at_node
     if np.all((status == grid.BC_NODE_IS_CORE) | (status == grid.BC_NODE_IS_CLOSED)):
-        # a walled domain keeps every particle
+        # a walled domain keeps every particle, or the volume of those merged into others
         assert balance.outflow == 0.0, f"outflow from a walled domain: {balance}"
-        assert len(particles["x"]) == sph.n_particles
+        assert len(particles["x"]) + merged_ids(sph).size == sph.n_particles
 
     # the mapped fields carry the particles' volume (sph/mapping.py conserves it)
     area = grid.dx * grid.dy

@@ -31,6 +31,7 @@ from ..layout import (
     ELL_MIN,
     KINETIC_NOW,
     KINETIC_PEAK,
+    MERGE_AREA,
     REST_SPEED,
     RHO,
     RHO_W,
@@ -72,6 +73,7 @@ from .entrainment import entrain
 from .evaluation import evaluate_rates
 from .kernels import SUPPORT
 from .mapping import observe
+from .merging import MERGE_INTERVAL, merge_particles
 from .neighbours import sort_by_cell
 from .rates import (
     kick_power,
@@ -341,4 +343,8 @@ def advance(particles, n, next_id, lists, terrain, parameters, accumulators, ero
                                      physics, next_id)
         for d in range(n_before, n):  # a family shares its step: the daughters' is smaller
             dt = min(dt, particle_time_step(fields, d, physics, cell))
+        if law[MERGE_AREA] > 0.0 and (clock.step + steps) % MERGE_INTERVAL == 0:
+            for i in merge_particles(fields, status, n, kind, terrain.surfaces, geometry, law,
+                                     physics):
+                dt = min(dt, particle_time_step(fields, i, physics, cell))
     return t, dt, steps, outflow, at_rest, lists, n, next_id

@@ -1,0 +1,173 @@
+"""Particle merging (sph/merging.py): what a merge keeps, and a run whose deposit piles up."""
+import numpy as np
+import pytest
+from landlab import RasterModelGrid
+
+from landlab_sphflow import Frictional, SPHRunout
+from landlab_sphflow.layout import AREA, MERGE_AREA, MERGE_VOLUME, G
+from landlab_sphflow.particles import (
+    ENERGY,
+    FLOWING,
+    N_FIELDS,
+    PAIR_WORK,
+    REMOVED,
+    RESTING,
+    VOL,
+    VX,
+    VY,
+    ZS,
+    ZX,
+    ZY,
+    H,
+    X,
+    Y,
+)
+from landlab_sphflow.sph.merging import merge_particles
+from landlab_sphflow.terrain import ACTIVE, WALL, Terrain, sample_terrain
+
+from .energy import run_audited
+from .test_energy_bound import GAIN_TOLERANCE
+
+SHAPE = (30, 34)
+SPACING = 0.5
+"""Seeding spacing of the unit case (m): the seeding cell is 0.25 m**2."""
+
+
+def crowded_case(seed, n=900):
+    """A walled, curved terrain with a wall block; particles on its active cells, most of
+    them resting, many crowded (columns down to 0.05 seeding cells), some flowing, some
+    removed."""
+    rng = np.random.default_rng(seed)
+    kind = np.full(SHAPE, ACTIVE, dtype=np.int8)
+    kind[0, :] = kind[-1, :] = kind[:, 0] = kind[:, -1] = WALL
+    kind[12:15, 5:20] = WALL
+    rows, cols = np.indices(SHAPE)
+    z = 0.3 * cols + 0.02 * (rows - 15.0) ** 2 + 0.5 * np.sin(0.7 * cols)
+    terrain = Terrain(z.astype(float), kind, 0.0, 0.0, 1.0, 1.0)
+    active = np.argwhere(kind == ACTIVE)
+    cells = active[rng.integers(len(active), size=n)]
+    fields = np.zeros((N_FIELDS, n))
+    fields[X] = cells[:, 1] - 0.5 + rng.random(n) * 0.999
+    fields[Y] = cells[:, 0] - 0.5 + rng.random(n) * 0.999
+    fields[H] = rng.uniform(0.5, 3.0, n)
+    fields[VOL] = fields[H] * SPACING ** 2 * rng.uniform(0.05, 1.0, n)
+    status = rng.choice([RESTING, FLOWING, REMOVED], size=n, p=[0.8, 0.15, 0.05]).astype(np.int8)
+    moving = status == FLOWING
+    fields[VX, moving], fields[VY, moving] = rng.normal(0.0, 2.0, (2, int(moving.sum())))
+    for i in range(n):
+        fields[ZS, i], fields[ZX, i], fields[ZY, i] = sample_terrain(
+            terrain.surfaces, terrain.geometry, fields[X, i], fields[Y, i])[:3]
+    fields[ENERGY] = 9.81 * fields[ZS] + rng.uniform(0.0, 0.5, n)
+    fields[PAIR_WORK] = rng.uniform(-1.0, 0.0, n)
+    law = np.zeros(11)
+    law[AREA] = SPACING ** 2
+    law[MERGE_AREA] = 0.4
+    law[MERGE_VOLUME] = 4.0 * fields[VOL].mean()
+    physics = np.zeros(10)
+    physics[G] = 9.81
+    return fields, status, terrain, law, physics
+
+
+def merge(fields, status, terrain, law, physics):
+    return merge_particles(fields, status, fields.shape[1], terrain.kind, terrain.surfaces,
+                           terrain.geometry, law, physics)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_merging_keeps_volume_centre_and_energy(seed):
+    fields, status, terrain, law, physics = crowded_case(seed)
+    before, status_before = fields.copy(), status.copy()
+    merged = merge(fields, status, terrain, law, physics)
+    live_before = status_before != REMOVED
+    live = status != REMOVED
+    crowded = (status_before == RESTING) & (before[VOL] < law[MERGE_AREA] * law[AREA]
+                                            * before[H])
+    absorbed = live_before & ~live
+    assert merged.size > 20 and absorbed.sum() >= merged.size
+    # only crowded resting particles take part; the others are left bit for bit
+    assert crowded[merged].all() and crowded[absorbed].all()
+    untouched = np.ones(fields.shape[1], dtype=bool)
+    untouched[merged] = False
+    untouched &= ~absorbed
+    np.testing.assert_array_equal(fields[:, untouched], before[:, untouched])
+    np.testing.assert_array_equal(status[untouched], status_before[untouched])
+    assert (fields[VOL, absorbed] == 0.0).all()
+    # volume, centre of mass and the budget less the booked work are kept to rounding
+    vol0, vol1 = before[VOL, live_before], fields[VOL, live]
+    assert vol1.sum() == pytest.approx(vol0.sum(), rel=1e-14)
+    for row in (X, Y):
+        assert np.dot(vol1, fields[row, live]) == pytest.approx(
+            np.dot(vol0, before[row, live_before]), rel=1e-13)
+    released = before[ENERGY] - before[PAIR_WORK]
+    assert np.dot(vol1, fields[ENERGY, live] - fields[PAIR_WORK, live]) == pytest.approx(
+        np.dot(vol0, released[live_before]), rel=1e-13)
+    # no merge adds energy, and each stays at rest on a flow cell, its surface resampled
+    assert np.dot(vol1, fields[ENERGY, live]) <= np.dot(vol0, before[ENERGY, live_before])
+    assert (fields[VOL, merged] <= law[MERGE_VOLUME]).all()
+    assert (fields[VX, merged] == 0.0).all() and (fields[VY, merged] == 0.0).all()
+    for i in merged:
+        row, col = int(np.floor(fields[Y, i] + 0.5)), int(np.floor(fields[X, i] + 0.5))
+        assert terrain.kind[row, col] != WALL
+        z = sample_terrain(terrain.surfaces, terrain.geometry, fields[X, i], fields[Y, i])[0]
+        assert fields[ZS, i] == z
+    # fewer crowded resting particles than before
+    still = (status == RESTING) & (fields[VOL] < law[MERGE_AREA] * law[AREA] * fields[H])
+    assert still.sum() < crowded.sum()
+
+
+def test_merging_is_the_same_twice():
+    first = crowded_case(3)
+    second = crowded_case(3)
+    merged_a = merge(*first)
+    merged_b = merge(*second)
+    np.testing.assert_array_equal(merged_a, merged_b)
+    np.testing.assert_array_equal(first[0], second[0])
+    np.testing.assert_array_equal(first[1], second[1])
+
+
+def test_no_merging_when_turned_off():
+    fields, status, terrain, law, physics = crowded_case(4)
+    law[MERGE_AREA] = 0.0
+    before = fields.copy()
+    assert merge(fields, status, terrain, law, physics).size == 0
+    np.testing.assert_array_equal(fields, before)
+
+
+@pytest.fixture(scope="module")
+def funnel_run():
+    """A 1 m layer released on the flank of a closed conical pit (slope 0.6) slides into
+    it and piles up several metres deep: its resting particles crowd and merge."""
+    grid = RasterModelGrid((41, 41), xy_spacing=1.0)
+    r = np.hypot(grid.x_of_node - 20.0, grid.y_of_node - 20.0)
+    grid.add_field("topographic__elevation", 0.6 * r, at="node")
+    grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
+    mask = (r > 6.0) & (r < 12.0) & (grid.x_of_node > 20.0)
+    sph = SPHRunout(grid, source_mask=mask, source_thickness=1.0,
+                    rheology=Frictional(tan_phi=0.3), density=200.0, fluid_density=100.0)
+    seeded = sph.n_particles
+    volume = float(sph.particles["volume"].sum())
+    top = float(np.max(grid.at_node["topographic__elevation"][mask])) + 1.0
+    audit = run_audited(sph, top, chunk=0.5, max_time=120.0, wall_budget=200.0)
+    return sph, seeded, volume, audit
+
+
+def test_pile_merges_and_keeps_its_volume(funnel_run):
+    sph, seeded, volume, audit = funnel_run
+    assert audit.stop.startswith("ended"), audit.stop
+    live = len(sph.particles["x"])
+    assert live < seeded, (live, seeded)  # the pile merged
+    balance = sph.volume_balance
+    assert balance.outflow == 0.0
+    assert balance.relative_error < 1e-10, str(balance)
+    assert float(sph.particles["volume"].sum()) == pytest.approx(volume, rel=1e-12)
+    deposit = sph.grid.at_node["runout__deposit_thickness"]
+    assert float(deposit.sum()) * 1.0 == pytest.approx(volume, rel=1e-10)
+
+
+def test_pile_gains_no_energy(funnel_run):
+    """Issue 14's bound with the merges (their energy booked in the absorbing particle):
+    the total never exceeds its start by 2 % of the available energy, and no particle is
+    faster than free fall from the release top."""
+    _, _, _, audit = funnel_run
+    assert audit.max_gain <= GAIN_TOLERANCE, audit.max_gain
+    assert audit.worst_ratio <= 1.0, audit.worst
