@@ -1,23 +1,24 @@
-"""Particle merging: resolution that follows a flow piling up.
+"""Particle merging: resolution that follows a deposit piling up.
 
-A particle's column covers the horizontal area A_I = V_I / h_I. Where the flow thickens
-(a front that stops on a runout zone, a mass that fills a gully) A_I shrinks while the
-smoothing length stays at its floor, so each particle has ever more partners (on a real
-avalanche path 84 where a lattice has about 30) and the pair loops cost ever more for a
-resolution finer than the one seeded. Every ``MERGE_INTERVAL`` steps, a particle whose
-column covers less than ``law[MERGE_AREA]`` seeding cells absorbs its nearest crowded
-neighbours of the same status within ``MERGE_REACH`` seeding spacings, nearest first,
-until the merged column covers ``MERGE_TARGET`` times that area (Vacondio, Rogers, Stansby
-and Mignosa 2013, the merging counterpart of their splitting).
+A particle's column covers the horizontal area A_I = V_I / h_I. Where a deposit thickens
+(a front that stops on a runout zone, a mass that fills a gully or a pit) A_I shrinks while
+the smoothing length stays at its floor, so each particle has ever more partners (in
+avaHit's deposit the median column covers 0.15 seeding cells) and every step costs more
+for a resolution finer than the one seeded. Every ``MERGE_INTERVAL`` steps of the run, a
+resting particle whose column covers less than ``law[MERGE_AREA]`` seeding cells absorbs
+its nearest crowded resting neighbours within ``MERGE_REACH`` seeding spacings, nearest
+first, until the merged column covers ``MERGE_TARGET`` times that area, and never beyond
+the volume ``law[MERGE_VOLUME]`` (Vacondio, Rogers, Stansby and Mignosa 2013, the merging
+counterpart of their splitting). Flowing particles do not merge: a merged particle that
+flowed on into thinner flow would map onto the nodes as a spike (docs/physics.md).
 
-What a merge keeps: the volume (a sum) and the horizontal momentum V v (the velocity is
-the volume-weighted mean), the centre of mass (the position is the volume-weighted mean;
-a merge whose centre would lie in a wall cell is not made), and the volume-weighted mean
-of every intensive field (pore pressure, saturation, stresses). The relative motion of the
-parts is lost, as in an inelastic collision: the merged particle's energy budget is its
-potential and kinetic energy at its new place, never more than the parts' mean budget, and
-the difference is booked as pair work (so the free-fall bound from the release top holds,
-and no merge adds energy).
+What a merge keeps: the volume (a sum), the centre of mass (the position is the
+volume-weighted mean; a merge whose centre would lie in a wall cell is not made), and the
+volume-weighted mean of every intensive field (pore pressure, saturation, stresses). The
+merged particle's energy budget is its potential energy at its new place plus the parts'
+mean excess of budget over mechanical energy, never more than the parts' mean budget; the
+difference is booked as pair work (so the free-fall bound from the release top holds, and
+no merge adds energy).
 
 The pass is serial, in column order, so the result does not depend on threads.
 """
@@ -178,7 +179,7 @@ def settle(fields, i, mean_mechanical, surfaces, geometry, g):
 
 @njit(cache=True)
 def merge_particles(fields, status, n, kind, surfaces, geometry, law, physics):
-    """Merge the crowded particles (see the module's docstring). The absorbed columns are
+    """Merge the crowded resting particles (see the module's docstring). The absorbed columns are
     left with no volume and status ``REMOVED``. Returns the merged particles' columns."""
     area0 = law[AREA]
     crowded = law[MERGE_AREA] * area0
