@@ -1,4 +1,5 @@
 """Particle merging (sph/merging.py): what a merge keeps, and a run whose deposit piles up."""
+import numba
 import numpy as np
 import pytest
 from landlab import RasterModelGrid
@@ -133,8 +134,7 @@ def test_no_merging_when_turned_off():
     np.testing.assert_array_equal(fields, before)
 
 
-@pytest.fixture(scope="module")
-def funnel_run():
+def funnel():
     """A 1 m layer released on the flank of a closed conical pit (slope 0.6) slides into
     it and piles up several metres deep: its resting particles crowd and merge."""
     grid = RasterModelGrid((41, 41), xy_spacing=1.0)
@@ -144,11 +144,38 @@ def funnel_run():
     mask = (r > 6.0) & (r < 12.0) & (grid.x_of_node > 20.0)
     sph = SPHRunout(grid, source_mask=mask, source_thickness=1.0,
                     rheology=Frictional(tan_phi=0.3), density=200.0, fluid_density=100.0)
+    top = float(np.max(grid.at_node["topographic__elevation"][mask])) + 1.0
+    return sph, top
+
+
+@pytest.fixture(scope="module")
+def funnel_run():
+    sph, top = funnel()
     seeded = sph.n_particles
     volume = float(sph.particles["volume"].sum())
-    top = float(np.max(grid.at_node["topographic__elevation"][mask])) + 1.0
     audit = run_audited(sph, top, chunk=0.5, max_time=120.0, wall_budget=200.0)
     return sph, seeded, volume, audit
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
+def test_pile_is_the_same_on_one_and_two_threads():
+    previous = numba.get_num_threads()
+    runs = []
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            sph, _ = funnel()
+            sph.run_one_step()
+            runs.append(sph)
+    finally:
+        numba.set_num_threads(previous)
+    one, two = runs
+    assert len(one.particles["x"]) < one.n_particles  # merges happened
+    assert one.n_steps == two.n_steps
+    for name in one.particles.data_vars:
+        assert np.array_equal(one.particles[name].values, two.particles[name].values), name
+    for name in ("runout__deposit_thickness", "runout__peak_flow_depth"):
+        assert np.array_equal(one.grid.at_node[name], two.grid.at_node[name]), name
 
 
 def test_pile_merges_and_keeps_its_volume(funnel_run):
