@@ -367,7 +367,7 @@ class SPHRunout(Component):
         """Number of particles the run has had: those seeded and the daughters of splits
         (those since merged or gone through an open boundary included; ``particles``
         holds the ones left)."""
-        return self._sim.state.n
+        return self._sim.state.next_id
 
     @property
     def elapsed_time(self):

@@ -20,9 +20,11 @@ G, RHO, RHO_W, CFL, THRESHOLD, REST_SPEED, STOP_KINETIC, SPEED_LIMIT, DT_FLOOR, 
 # (sph.kernels.lattice_self_correction); the area (in seeding cells) past which a particle
 # splits, how many times it may, and the most particles a run may hold (sph.splitting);
 # the area (in seeding cells) below which a particle merges with its neighbours, 0 for
-# never, and the largest volume a merge may make (m**3) (sph.merging)
+# never, and the largest volume a merge may make (m**3) (sph.merging); the least volume a
+# particle must have to split (m**3: 0 when splitting is on, else only merged particles
+# split back)
 (ELL0, AREA, ALPHA, ELL_MIN, ELL_MAX, SELF_DEPTH, SPLIT_AREA, SPLIT_GENERATIONS, MAX_PARTICLES,
- MERGE_AREA, MERGE_VOLUME) = range(11)
+ MERGE_AREA, MERGE_VOLUME, SPLIT_VOLUME) = range(12)
 
 # Terrain.geometry: the lower-left node, the node spacings, 1.0 if any node is a wall
 X0, Y0, DX, DY, HAS_WALLS = range(5)

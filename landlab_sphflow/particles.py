@@ -37,7 +37,8 @@ pair forces (pressure, artificial viscosity, Bingham stresses) and by the basal 
 (never positive): the two terms that change ``ENERGY``."""
 GENERATION = 32
 """Row of the number of times each particle's line was split (see
-:mod:`~landlab_sphflow.sph.splitting`): 0 for a seeded particle."""
+:mod:`~landlab_sphflow.sph.splitting`) less the merges that undid a split
+(:mod:`~landlab_sphflow.sph.merging`), at least 0: 0 for a seeded particle."""
 VX_STAGE, VY_STAGE, AX_STRESS, AY_STRESS = 33, 34, 35, 36
 """Scratch rows of the in-plane stress's sub-steps (:mod:`~landlab_sphflow.sph.viscous`):
 the velocity of the stage before last and the stress divergence."""
@@ -123,6 +124,7 @@ class ParticleState:
         self.fields[ELL, :n] = smoothing_length
         self.fields[HWREL, :n] = saturation
         self.fields[PID, :n] = np.arange(n)
+        self._merged = []  # ids of merged particles whose columns were dropped
 
     @property
     def arrays(self):
@@ -152,10 +154,30 @@ class ParticleState:
 
     @property
     def merged_ids(self):
-        """Ids of the particles merged into others (gone with no volume: one that left the
-        domain keeps the volume it carried out), in column order."""
+        """Ids of the particles merged into others so far (gone with no volume: one that
+        left the domain keeps the volume it carried out)."""
         gone = (self.status[: self.n] == REMOVED) & (self.fields[VOL, : self.n] == 0.0)
-        return self.fields[PID, : self.n][gone].astype(np.int64)
+        return np.concatenate(self._merged + [self.fields[PID, : self.n][gone]]).astype(
+            np.int64)
+
+    def drop_removed(self):
+        """Take the columns of the particles gone (merged, or out of the domain: the ledger
+        holds their volume) out of ``[0, n)``, the others keeping their order, so that the
+        room they leave can take the daughters of splits. Returns how many went."""
+        n = self.n
+        gone = self.status[:n] == REMOVED
+        count = int(gone.sum())
+        if count == 0:
+            return 0
+        merged = gone & (self.fields[VOL, :n] == 0.0)
+        self._merged.append(self.fields[PID, :n][merged].copy())
+        keep = np.flatnonzero(~gone)
+        m = keep.size
+        self.fields[:, :m] = self.fields[:, keep]
+        self.status[:m] = self.status[keep]
+        self.pair_count[:m] = self.pair_count[keep]
+        self.n = m
+        return count
 
     def to_dataset(self):
         """Real particles still in the domain as an ``xarray.Dataset`` (one row each).
@@ -187,7 +209,7 @@ class ParticleState:
             "basal_pore_pressure": (f[P1], "Pa", "basal excess pore pressure P1"),
             "saturated_fraction": (f[HWREL], "1", "saturated basal layer over depth, h_w / h"),
             "smoothing_length": (f[ELL], "m", "SPH smoothing length"),
-            "split_generation": (f[GENERATION], "1", "times the particle's line was split"),
+            "split_generation": (f[GENERATION], "1", "splits of the particle's line less merges"),
         }
         ds = xr.Dataset(
             {

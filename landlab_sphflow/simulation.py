@@ -56,8 +56,11 @@ MERGE_AREA = 0.4
 """A particle merges with its neighbours once its column covers less than this many seeding
 cells (:mod:`~landlab_sphflow.sph.merging`)."""
 MERGE_GROWTH = 4.0
-"""A merge makes no particle larger than this many times the mean seeded volume: should a
-deposit be set moving again, its particles map no coarser than that onto thinner flow."""
+"""A merge makes no particle larger than this many times the mean seeded volume."""
+SPLIT_BACK = 1.5
+"""With splitting off (``max_particle_growth`` 1), a particle splits only if it holds this
+many times the mean seeded volume: merged particles split back where the flow thins
+again, into the room the merges left."""
 STEPS_PER_CALL = 100
 """Steps of one call of the engine: between two, the driver books the chunk, delivers
 signals that came during it and checks the limits and the wall clock."""
@@ -115,6 +118,7 @@ class Simulation:
         if saturation is None:
             saturation = getattr(rheology, "hw_rel", 0.0)
         max_particles = max(int(max_particle_growth * len(x)), len(x))
+        mean_volume = float(np.mean(volume)) if len(x) else 0.0
         self.state = ParticleState(x, y, volume, np.full(len(x), ell0), saturation,
                                    capacity=max_particles)
         self.physics = np.array(  # at layout.G .. HEAD
@@ -122,10 +126,11 @@ class Simulation:
              stop_kinetic_fraction, math.inf, 0.0, math.inf],
             dtype=np.float64,
         )
-        self.law = np.array(  # at layout.ELL0 .. MERGE_VOLUME
+        self.law = np.array(  # at layout.ELL0 .. SPLIT_VOLUME
             [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0,
              SELF_DEPTH_CORRECTION, SPLIT_AREA, SPLIT_GENERATIONS, max_particles,
-             merge_area, MERGE_GROWTH * float(np.mean(volume)) if len(x) else 0.0]
+             merge_area, MERGE_GROWTH * mean_volume,
+             0.0 if max_particle_growth > 1.0 else SPLIT_BACK * mean_volume]
         )
         self.rheo_kind, self.rheo = rheology.engine_parameters()
         # the in-plane stress passes are compiled and run only for a rheology that has one
@@ -262,6 +267,7 @@ class Simulation:
                               self.parameters, self.accumulators, self.erosion, clock)
         self.n_steps += steps
         self.outflow += outflow
+        s.drop_removed()
         return steps
 
     def volume_balance(self, finished=False):

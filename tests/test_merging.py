@@ -5,8 +5,19 @@ import pytest
 from landlab import RasterModelGrid
 
 from landlab_sphflow import Frictional, SPHRunout
-from landlab_sphflow.layout import AREA, MERGE_AREA, MERGE_VOLUME, G
+from landlab_sphflow.layout import (
+    AREA,
+    HEAD,
+    MAX_PARTICLES,
+    MERGE_AREA,
+    MERGE_VOLUME,
+    SPLIT_AREA,
+    SPLIT_GENERATIONS,
+    SPLIT_VOLUME,
+    G,
+)
 from landlab_sphflow.particles import (
+    ELL,
     ENERGY,
     FLOWING,
     N_FIELDS,
@@ -24,6 +35,7 @@ from landlab_sphflow.particles import (
     Y,
 )
 from landlab_sphflow.sph.merging import merge_particles
+from landlab_sphflow.sph.splitting import split_particles
 from landlab_sphflow.terrain import ACTIVE, WALL, Terrain, sample_terrain
 
 from .energy import run_audited
@@ -34,9 +46,9 @@ SPACING = 0.5
 """Seeding spacing of the unit case (m): the seeding cell is 0.25 m**2."""
 
 
-def crowded_case(seed, n=900):
+def crowded_case(seed, n=2500):
     """A walled, curved terrain with a wall block; particles on its active cells, most of
-    them resting, many crowded (columns down to 0.05 seeding cells), some flowing, some
+    them resting, a third flowing, many crowded (columns down to 0.05 seeding cells), some
     removed."""
     rng = np.random.default_rng(seed)
     kind = np.full(SHAPE, ACTIVE, dtype=np.int8)
@@ -52,7 +64,7 @@ def crowded_case(seed, n=900):
     fields[Y] = cells[:, 0] - 0.5 + rng.random(n) * 0.999
     fields[H] = rng.uniform(0.5, 3.0, n)
     fields[VOL] = fields[H] * SPACING ** 2 * rng.uniform(0.05, 1.0, n)
-    status = rng.choice([RESTING, FLOWING, REMOVED], size=n, p=[0.8, 0.15, 0.05]).astype(np.int8)
+    status = rng.choice([RESTING, FLOWING, REMOVED], size=n, p=[0.6, 0.35, 0.05]).astype(np.int8)
     moving = status == FLOWING
     fields[VX, moving], fields[VY, moving] = rng.normal(0.0, 2.0, (2, int(moving.sum())))
     for i in range(n):
@@ -60,7 +72,7 @@ def crowded_case(seed, n=900):
             terrain.surfaces, terrain.geometry, fields[X, i], fields[Y, i])[:3]
     fields[ENERGY] = 9.81 * fields[ZS] + rng.uniform(0.0, 0.5, n)
     fields[PAIR_WORK] = rng.uniform(-1.0, 0.0, n)
-    law = np.zeros(11)
+    law = np.zeros(12)
     law[AREA] = SPACING ** 2
     law[MERGE_AREA] = 0.4
     law[MERGE_VOLUME] = 4.0 * fields[VOL].mean()
@@ -81,11 +93,10 @@ def test_merging_keeps_volume_centre_and_energy(seed):
     merged = merge(fields, status, terrain, law, physics)
     live_before = status_before != REMOVED
     live = status != REMOVED
-    crowded = (status_before == RESTING) & (before[VOL] < law[MERGE_AREA] * law[AREA]
-                                            * before[H])
+    crowded = live_before & (before[VOL] < law[MERGE_AREA] * law[AREA] * before[H])
     absorbed = live_before & ~live
-    assert merged.size > 20 and absorbed.sum() >= merged.size
-    # only crowded resting particles take part; the others are left bit for bit
+    assert merged.size > 50 and absorbed.sum() >= merged.size
+    # only crowded particles take part; the others are left bit for bit
     assert crowded[merged].all() and crowded[absorbed].all()
     untouched = np.ones(fields.shape[1], dtype=bool)
     untouched[merged] = False
@@ -99,20 +110,28 @@ def test_merging_keeps_volume_centre_and_energy(seed):
     for row in (X, Y):
         assert np.dot(vol1, fields[row, live]) == pytest.approx(
             np.dot(vol0, before[row, live_before]), rel=1e-13)
+    for row in (VX, VY):  # horizontal momentum
+        assert np.dot(vol1, fields[row, live]) == pytest.approx(
+            np.dot(vol0, before[row, live_before]), rel=1e-12, abs=1e-12)
     released = before[ENERGY] - before[PAIR_WORK]
     assert np.dot(vol1, fields[ENERGY, live] - fields[PAIR_WORK, live]) == pytest.approx(
         np.dot(vol0, released[live_before]), rel=1e-13)
     # no merge adds energy, and each stays at rest on a flow cell, its surface resampled
     assert np.dot(vol1, fields[ENERGY, live]) <= np.dot(vol0, before[ENERGY, live_before])
     assert (fields[VOL, merged] <= law[MERGE_VOLUME]).all()
-    assert (fields[VX, merged] == 0.0).all() and (fields[VY, merged] == 0.0).all()
+    # a particle merges with others of its own status: the resting stay at rest
+    np.testing.assert_array_equal(status[merged], status_before[merged])
+    assert (status[merged] == FLOWING).any()
+    resting = merged[status[merged] == RESTING]
+    assert resting.size > 0 and (fields[VX, resting] == 0.0).all()
+    assert (fields[VY, resting] == 0.0).all()
     for i in merged:
         row, col = int(np.floor(fields[Y, i] + 0.5)), int(np.floor(fields[X, i] + 0.5))
         assert terrain.kind[row, col] != WALL
         z = sample_terrain(terrain.surfaces, terrain.geometry, fields[X, i], fields[Y, i])[0]
         assert fields[ZS, i] == z
-    # fewer crowded resting particles than before
-    still = (status == RESTING) & (fields[VOL] < law[MERGE_AREA] * law[AREA] * fields[H])
+    # fewer crowded particles than before
+    still = live & (fields[VOL] < law[MERGE_AREA] * law[AREA] * fields[H])
     assert still.sum() < crowded.sum()
 
 
@@ -132,6 +151,38 @@ def test_no_merging_when_turned_off():
     before = fields.copy()
     assert merge(fields, status, terrain, law, physics).size == 0
     np.testing.assert_array_equal(fields, before)
+
+
+def test_only_merged_particles_split_back_with_splitting_off():
+    """With ``law[SPLIT_VOLUME]`` (splitting off), of two flowing particles stretched past
+    the split area only the one holding a merged volume splits, into four."""
+    kind = np.full((12, 12), ACTIVE, dtype=np.int8)
+    kind[0, :] = kind[-1, :] = kind[:, 0] = kind[:, -1] = WALL
+    terrain = Terrain(np.zeros((12, 12)), kind, 0.0, 0.0, 1.0, 1.0)
+    fields = np.zeros((N_FIELDS, 8))
+    status = np.full(8, FLOWING, dtype=np.int8)
+    seeded = 0.25  # m**3: 1 m thick over a seeding cell of 0.25 m**2
+    fields[X, :2] = 3.0, 8.0
+    fields[Y, :2] = 5.0
+    fields[H, :2] = 0.1
+    fields[VOL, :2] = 2.0 * seeded, seeded  # columns of 20 and 10 seeding cells
+    fields[VX, :2] = 1.0
+    fields[ELL, :2] = 0.65
+    law = np.zeros(12)
+    law[AREA] = 0.25
+    law[SPLIT_AREA] = 2.0
+    law[SPLIT_GENERATIONS] = 3
+    law[MAX_PARTICLES] = 8
+    law[SPLIT_VOLUME] = 1.5 * seeded
+    physics = np.zeros(10)
+    physics[G] = 9.81
+    physics[HEAD] = 1e3
+    n, next_id = split_particles(fields, status, 2, terrain.kind, terrain.surfaces,
+                                 terrain.geometry, law, physics, 2)
+    assert (n, next_id) == (5, 5)
+    np.testing.assert_array_equal(fields[VOL, :5], [0.125, 0.25, 0.125, 0.125, 0.125])
+    assert fields[VOL, :5].sum() == pytest.approx(3.0 * seeded, rel=1e-15)
+    np.testing.assert_array_equal(fields[VX, :5], 1.0)
 
 
 def funnel():

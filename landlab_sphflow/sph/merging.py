@@ -39,7 +39,6 @@ from ..particles import (
     PAIR_WORK,
     PID,
     REMOVED,
-    RESTING,
     SIGNAL,
     VOL,
     VX,
@@ -135,9 +134,10 @@ def pair_acceleration(fields, i):
 @njit(cache=True)
 def absorb(fields, i, j):
     """Column i takes column j: every field becomes the volume-weighted mean of the two,
-    except the volume (the sum), the id (i's), the split generation, signal and sound
-    speeds (the larger: the time step sees the faster) and the accelerations, averaged
-    without the slope gravity (:func:`settle` adds the new position's)."""
+    except the volume (the sum), the id (i's), the split generation (a merge undoes a
+    split: the smaller less one, at least 0), the signal and sound speeds (the larger: the
+    time step sees the faster) and the accelerations, averaged without the slope gravity
+    (:func:`settle` adds the new position's)."""
     vi = fields[VOL, i]
     vj = fields[VOL, j]
     total = vi + vj
@@ -146,7 +146,7 @@ def absorb(fields, i, j):
     pax_i, pay_i = pair_acceleration(fields, i)
     pax_j, pay_j = pair_acceleration(fields, j)
     pid = fields[PID, i]
-    generation = max(fields[GENERATION, i], fields[GENERATION, j])
+    generation = max(min(fields[GENERATION, i], fields[GENERATION, j]) - 1.0, 0.0)
     signal = max(fields[SIGNAL, i], fields[SIGNAL, j])
     sound = max(fields[CS, i], fields[CS, j])
     for r in range(N_FIELDS):
@@ -186,7 +186,7 @@ def merge_particles(fields, status, n, kind, surfaces, geometry, law, physics):
     members = np.empty(n, dtype=np.int64)
     m = 0
     for i in range(n):
-        if status[i] == RESTING and column_area(fields, i) < crowded:
+        if status[i] != REMOVED and column_area(fields, i) < crowded:
             members[m] = i
             m += 1
     merged = np.empty(m // 2, dtype=np.int64)

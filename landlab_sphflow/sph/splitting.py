@@ -27,7 +27,16 @@ import math
 import numpy as np
 from numba import njit
 
-from ..layout import AREA, ELL_MIN, HEAD, MAX_PARTICLES, SPLIT_AREA, SPLIT_GENERATIONS, G
+from ..layout import (
+    AREA,
+    ELL_MIN,
+    HEAD,
+    MAX_PARTICLES,
+    SPLIT_AREA,
+    SPLIT_GENERATIONS,
+    SPLIT_VOLUME,
+    G,
+)
 from ..particles import (
     AX,
     AY,
@@ -59,7 +68,8 @@ from .rates import kinetic_energy
 def stretch(fields, status, i, law):
     """A_I / (split area) for a flowing particle that may still split, else 0 (it splits
     when this exceeds 1)."""
-    if status[i] != FLOWING or fields[GENERATION, i] >= law[SPLIT_GENERATIONS]:
+    if (status[i] != FLOWING or fields[GENERATION, i] >= law[SPLIT_GENERATIONS]
+            or fields[VOL, i] < law[SPLIT_VOLUME]):
         return 0.0
     return fields[VOL, i] / (law[SPLIT_AREA] * law[AREA] * fields[H, i])
 
