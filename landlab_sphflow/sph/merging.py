@@ -1,24 +1,28 @@
-"""Particle merging: resolution that follows a deposit piling up.
+"""Particle merging: resolution that follows a flow piling up.
 
-A particle's column covers the horizontal area A_I = V_I / h_I. Where a deposit thickens
+A particle's column covers the horizontal area A_I = V_I / h_I. Where the flow thickens
 (a front that stops on a runout zone, a mass that fills a gully or a pit) A_I shrinks while
-the smoothing length stays at its floor, so each particle has ever more partners (in
-avaHit's deposit the median column covers 0.15 seeding cells) and every step costs more
-for a resolution finer than the one seeded. Every ``MERGE_INTERVAL`` steps of the run, a
-resting particle whose column covers less than ``law[MERGE_AREA]`` seeding cells absorbs
-its nearest crowded resting neighbours within ``MERGE_REACH`` seeding spacings, nearest
-first, until the merged column covers ``MERGE_TARGET`` times that area, and never beyond
-the volume ``law[MERGE_VOLUME]`` (Vacondio, Rogers, Stansby and Mignosa 2013, the merging
-counterpart of their splitting). Flowing particles do not merge: a merged particle that
-flowed on into thinner flow would map onto the nodes as a spike (docs/physics.md).
+the smoothing length stays at its floor, so each particle has ever more partners (on
+avaHit the median column covers 0.33 seeding cells at t = 20 s and 0.15 in the deposit)
+and every step costs more for a resolution finer than the one seeded. Every
+``MERGE_INTERVAL`` steps of the run, a particle whose column covers less than
+``law[MERGE_AREA]`` seeding cells absorbs its nearest crowded neighbours of the same
+status (flowing or resting) within ``MERGE_REACH`` seeding spacings, nearest first, until
+the merged column covers ``MERGE_TARGET`` times that area, and never beyond the volume
+``law[MERGE_VOLUME]`` (Vacondio, Rogers, Stansby and Mignosa 2013, the merging counterpart
+of their splitting). A merged particle that flows on into thinner flow splits back
+(:mod:`.splitting`, into the room the driver frees: ``ParticleState.drop_removed``), so
+it does not map onto the nodes there as a spike (docs/physics.md).
 
-What a merge keeps: the volume (a sum), the centre of mass (the position is the
-volume-weighted mean; a merge whose centre would lie in a wall cell is not made), and the
-volume-weighted mean of every intensive field (pore pressure, saturation, stresses). The
-merged particle's energy budget is its potential energy at its new place plus the parts'
-mean excess of budget over mechanical energy, never more than the parts' mean budget; the
-difference is booked as pair work (so the free-fall bound from the release top holds, and
-no merge adds energy).
+What a merge keeps: the volume (a sum), the horizontal momentum V v (the velocity is the
+volume-weighted mean), the centre of mass (the position is the volume-weighted mean; a
+merge whose centre would lie in a wall cell is not made), and the volume-weighted mean of
+every intensive field (pore pressure, saturation, stresses). The relative motion of the
+parts is lost, as in an inelastic collision: the merged particle's energy budget is its
+potential and kinetic energy at its new place plus the parts' mean excess of budget over
+mechanical energy, never more than the parts' mean budget, and the difference is booked
+as pair work (so the free-fall bound from the release top holds, and no merge adds
+energy).
 
 The pass is serial, in column order, so the result does not depend on threads.
 """
@@ -27,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..layout import AREA, MERGE_AREA, MERGE_VOLUME, G
+from ..layout import AREA, CELL_COLUMNS, MERGE_AREA, MERGE_VOLUME, G
 from ..particles import (
     AX,
     AY,
@@ -51,6 +55,7 @@ from ..particles import (
     Y,
 )
 from ..terrain import sample_terrain
+from .neighbours import bin_particles, search_window
 from .rates import kinetic_energy
 from .splitting import lands_in_flow
 
@@ -79,48 +84,32 @@ def mechanical_energy(fields, i, g):
 
 
 @njit(cache=True)
-def bin_members(fields, members, size):
-    """Sort ``members`` by bins of side ``size`` (row-major keys, stable): returns the
-    sorted members, their keys and the bins' column count."""
-    x0 = np.inf
-    y0 = np.inf
-    x1 = -np.inf
-    for i in members:
-        x0 = min(x0, fields[X, i])
-        y0 = min(y0, fields[Y, i])
-        x1 = max(x1, fields[X, i])
-    columns = int((x1 - x0) / size) + 3
-    keys = np.empty(members.size, dtype=np.int64)
-    for k in range(members.size):
-        i = members[k]
-        keys[k] = ((int((fields[Y, i] - y0) / size) + 1) * columns
-                   + int((fields[X, i] - x0) / size) + 1)
-    order = np.argsort(keys, kind="mergesort")
-    return members[order], keys[order], columns
-
-
-@njit(cache=True)
-def nearby(fields, status, i, key, binned, keys, columns, taken, reach, found, squared):
-    """Fill ``found`` with the members not yet taken, of i's status, within ``reach`` of
-    particle i (the 3 x 3 bins around i's ``key``, by bisection in the sorted ``keys``),
-    nearest first (ties in bin order); returns how many."""
+def nearby(fields, status, i, grid, cell_start, order, taken, crowded, reach, found,
+           squared):
+    """Fill ``found`` with the crowded particles not yet taken, of i's status, within
+    ``reach`` of particle i (cells of :func:`~.neighbours.bin_particles`), nearest first
+    (ties in cell order: an insertion sort); returns how many."""
     xi = fields[X, i]
     yi = fields[Y, i]
+    row_lo, row_hi, col_lo, col_hi = search_window(xi, yi, reach, grid)
+    n_cols = int(grid[CELL_COLUMNS])
     m = 0
-    for d_row in (-1, 0, 1):
-        centre = key + d_row * columns
-        lo = np.searchsorted(keys, centre - 1)
-        hi = np.searchsorted(keys, centre + 1, side="right")
-        for k in range(lo, hi):
-            j = binned[k]
+    for row in range(row_lo, row_hi + 1):
+        for k in range(cell_start[row * n_cols + col_lo], cell_start[row * n_cols + col_hi + 1]):
+            j = order[k]
+            if j == i or taken[j] or status[j] != status[i]:
+                continue
             r2 = (fields[X, j] - xi) ** 2 + (fields[Y, j] - yi) ** 2
-            if j != i and not taken[j] and status[j] == status[i] and r2 <= reach * reach:
-                found[m] = j
-                squared[m] = r2
-                m += 1
-    order = np.argsort(squared[:m], kind="mergesort")
-    nearest = found[:m][order]
-    found[:m] = nearest
+            if r2 > reach * reach or column_area(fields, j) >= crowded:
+                continue
+            slot = m
+            while slot > 0 and squared[slot - 1] > r2:
+                found[slot] = found[slot - 1]
+                squared[slot] = squared[slot - 1]
+                slot -= 1
+            found[slot] = j
+            squared[slot] = r2
+            m += 1
     return m
 
 
@@ -179,7 +168,7 @@ def settle(fields, i, mean_mechanical, surfaces, geometry, g):
 
 @njit(cache=True)
 def merge_particles(fields, status, n, kind, surfaces, geometry, law, physics):
-    """Merge the crowded resting particles (see the module's docstring). The absorbed columns are
+    """Merge the crowded particles (see the module's docstring). The absorbed columns are
     left with no volume and status ``REMOVED``. Returns the merged particles' columns."""
     area0 = law[AREA]
     crowded = law[MERGE_AREA] * area0
@@ -192,22 +181,20 @@ def merge_particles(fields, status, n, kind, surfaces, geometry, law, physics):
     merged = np.empty(m // 2, dtype=np.int64)
     if m < 2:
         return merged[:0]
-    members = members[:m]
     reach = MERGE_REACH * math.sqrt(area0)
-    binned, keys, columns = bin_members(fields, members, reach)
-    key_of = np.empty(n, dtype=np.int64)
-    for k in range(m):
-        key_of[binned[k]] = keys[k]
+    cell_of = np.empty(n, dtype=np.int32)
+    order = np.empty(n, dtype=np.int32)
+    grid, cell_start = bin_particles(fields[X], fields[Y], status, n, reach, cell_of, order)
     taken = np.zeros(n, dtype=np.bool_)
-    found = np.empty(m, dtype=np.int64)
-    squared = np.empty(m)
+    found = np.empty(n, dtype=np.int64)
+    squared = np.empty(n)
     g = physics[G]
     count = 0
-    for i in members:
+    for i in members[:m]:
         if taken[i]:
             continue
         taken[i] = True
-        near = nearby(fields, status, i, key_of[i], binned, keys, columns, taken, reach,
+        near = nearby(fields, status, i, grid, cell_start, order, taken, crowded, reach,
                       found, squared)
         area = column_area(fields, i)
         mechanical = fields[VOL, i] * mechanical_energy(fields, i, g)
