@@ -42,7 +42,7 @@ def main(growth):
     e = float(np.average(early, weights=weights_early)) if early.size else float("nan")
     lt = float(np.average(late, weights=weights_late)) if late.size else float("nan")
     print(f"max_particle_growth {growth}: {sph.n_steps} steps to t = {sph.elapsed_time:.1f} s, "
-          f"{sph.n_particles} particles at the end")
+          f"{sim.state.n} particles at the end ({sph.n_particles} seeded or split off)")
     print(f"  early quarter {1e9 * e:.0f} ns per particle-step, late quarter {1e9 * lt:.0f}: "
           f"late / early = {lt / e:.2f}")
     # the median chunk of each quarter: the shared VM's slow spells move the means
