@@ -22,6 +22,7 @@ from landlab_sphflow.particles import (
     FLOWING,
     N_FIELDS,
     PAIR_WORK,
+    PID,
     REMOVED,
     RESTING,
     VOL,
@@ -31,6 +32,7 @@ from landlab_sphflow.particles import (
     ZX,
     ZY,
     H,
+    ParticleState,
     X,
     Y,
 )
@@ -249,3 +251,22 @@ def test_pile_gains_no_energy(funnel_run):
     _, _, _, audit = funnel_run
     assert audit.max_gain <= GAIN_TOLERANCE, audit.max_gain
     assert audit.worst_ratio <= 1.0, audit.worst
+
+
+def test_dropping_the_gone_columns_keeps_the_others_in_order():
+    """``ParticleState.drop_removed``: merged (no volume) and outflowed columns go, the
+    others keep their order, fields and partner counts; merged ids are remembered."""
+    n = 7
+    state = ParticleState(np.arange(n, dtype=float), np.zeros(n), np.full(n, 2.0),
+                          np.full(n, 0.65))
+    state.pair_count[:n] = np.arange(10, 10 + n)
+    state.status[[1, 4]] = REMOVED
+    state.fields[VOL, 1] = 0.0  # merged into another; 4 left through an open edge
+    assert state.drop_removed() == 2
+    assert state.n == 5
+    np.testing.assert_array_equal(state.fields[PID, :5], [0, 2, 3, 5, 6])
+    np.testing.assert_array_equal(state.fields[X, :5], [0.0, 2.0, 3.0, 5.0, 6.0])
+    np.testing.assert_array_equal(state.pair_count[:5], [10, 12, 13, 15, 16])
+    assert (state.status[:5] != REMOVED).all()
+    np.testing.assert_array_equal(state.merged_ids, [1])
+    assert state.drop_removed() == 0
