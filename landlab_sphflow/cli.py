@@ -107,6 +107,10 @@ RUN_OPTIONS = {
         "type": float, "metavar": "G", "help": "particles split where the flow thins, up "
                                                "to G times those seeded (default 1: "
                                                "off)"}),
+    "--merge-area": ("run", "merge_area", {
+        "type": float, "metavar": "A", "help": "crowded particles, whose columns cover "
+                                               "less than A seeding cells, merge (default "
+                                               "0.4; 0: off)"}),
     "--entrainment-coefficient": ("run", "entrainment_coefficient", {
         "type": float, "metavar": "E", "help": "erosion coefficient E_s, 1/m (default 0: "
                                                "none; needs --soil-depth)"}),

@@ -22,7 +22,7 @@ from .inputs import (
 )
 from .interrupts import deferred_signals
 from .rheology import RHEOLOGIES, Frictional
-from .simulation import Simulation
+from .simulation import MERGE_AREA, Simulation
 from .snapshots import SnapshotRecorder
 from .terrain import Terrain
 
@@ -85,6 +85,15 @@ class SPHRunout(Component):
         1 % of the reservoir depth -6 % instead of -24 %) at the cost of the particles it
         adds; on the real avalanche DEMs of ``benchmarks/real_terrain.py`` it tripled the
         wall time and left the hazard metrics as they were (see ``docs/physics.md``).
+    merge_area : float, optional
+        Where the flow piles up, a particle whose column covers less than this many
+        seeding cells (its volume over its depth, over the particle spacing squared)
+        merges with its nearest crowded neighbours, every 20 steps; a merged particle
+        splits back where the flow thins again (:mod:`~landlab_sphflow.sph.merging`).
+        It keeps the steps of thick flows and deposits cheap: on the real avalanche DEMs
+        of ``benchmarks/real_terrain.py`` it cut the wall time from 82 to 50 s (avaHit)
+        and from 13-15 to 7 s (avaGar) with the hazard metrics within 0.02 of what they
+        were (see ``docs/physics.md``). 0 turns merging off; at most just below 1.
     progress : bool, optional
         Show a progress bar (simulated time) during whole-event runs, and say so (once
         per process) where the numba engine is about to compile (about a minute with an
@@ -182,6 +191,7 @@ class SPHRunout(Component):
         rest_speed=1e-3,
         stop_kinetic_fraction=None,
         max_particle_growth=1.0,
+        merge_area=MERGE_AREA,
         progress=False,
         entrainment_coefficient=0.0,
         erodible_depth=None,
@@ -209,7 +219,8 @@ class SPHRunout(Component):
             )
         checked = check_scalar_keywords(grid, density, fluid_density, particle_spacing,
                                         max_duration, depth_threshold, rest_speed,
-                                        stop_kinetic_fraction, max_particle_growth)
+                                        stop_kinetic_fraction, max_particle_growth,
+                                        merge_area)
         density, fluid_density = checked["density"], checked["fluid_density"]
         spacing = checked["particle_spacing"]
         self._max_duration = checked["max_duration"]
@@ -246,6 +257,7 @@ class SPHRunout(Component):
                                fluid_density, depth_threshold, rest_speed,
                                stop_kinetic_fraction=stop_kinetic_fraction,
                                max_particle_growth=max_particle_growth,
+                               merge_area=checked["merge_area"],
                                saturation=particle_saturation,
                                entrainment_coefficient=coefficient,
                                erodible_volume=erodible)

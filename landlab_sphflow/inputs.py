@@ -267,7 +267,7 @@ def check_output_interval(value):
 
 def check_run_keywords(grid, source_mask, source_thickness, density, fluid_density,
                        particle_spacing, max_duration, depth_threshold, rest_speed,
-                       stop_kinetic_fraction, max_particle_growth):
+                       stop_kinetic_fraction, max_particle_growth, merge_area):
     """Check a source and the scalar keywords of :class:`~landlab_sphflow.SPHRunout` as
     the component does, with its messages, and build nothing (no terrain, no particles,
     no engine call).
@@ -284,7 +284,8 @@ def check_run_keywords(grid, source_mask, source_thickness, density, fluid_densi
     >>> _ = grid.add_zeros("topographic__elevation", at="node")
     >>> keywords = dict(density=2000.0, fluid_density=1000.0, particle_spacing=None,
     ...                 max_duration=600.0, depth_threshold=0.05, rest_speed=1e-3,
-    ...                 stop_kinetic_fraction=0.01, max_particle_growth=1.0)
+    ...                 stop_kinetic_fraction=0.01, max_particle_growth=1.0,
+    ...                 merge_area=0.4)
     >>> check_run_keywords(grid, grid.core_nodes[:2], 1.0, **keywords)
     Traceback (most recent call last):
     ...
@@ -295,7 +296,7 @@ def check_run_keywords(grid, source_mask, source_thickness, density, fluid_densi
     """
     checked = check_scalar_keywords(grid, density, fluid_density, particle_spacing,
                                     max_duration, depth_threshold, rest_speed,
-                                    stop_kinetic_fraction, max_particle_growth)
+                                    stop_kinetic_fraction, max_particle_growth, merge_area)
     _, _, mask, thickness = check_source(grid, source_mask, source_thickness)
     check_lattice(grid, mask, thickness, checked["particle_spacing"])
     return checked
@@ -321,7 +322,7 @@ def seed_source(grid, mask, thickness, spacing):
 
 def check_scalar_keywords(grid, density, fluid_density, particle_spacing, max_duration,
                           depth_threshold, rest_speed, stop_kinetic_fraction,
-                          max_particle_growth):
+                          max_particle_growth, merge_area):
     """The scalar keywords of :class:`~landlab_sphflow.SPHRunout`, checked; returns them
     as floats by name (``particle_spacing`` resolved against the grid)."""
     density = positive("density", density)
@@ -341,6 +342,7 @@ def check_scalar_keywords(grid, density, fluid_density, particle_spacing, max_du
                                   positive("stop_kinetic_fraction", stop_kinetic_fraction,
                                            allow_zero=True)),
         "max_particle_growth": positive("max_particle_growth", max_particle_growth),
+        "merge_area": positive("merge_area", merge_area, allow_zero=True),
     }
     if checked["stop_kinetic_fraction"] is not None and checked["stop_kinetic_fraction"] >= 1.0:
         raise ValueError(
@@ -350,6 +352,10 @@ def check_scalar_keywords(grid, density, fluid_density, particle_spacing, max_du
         raise ValueError(
             f"max_particle_growth must be >= 1 (1: no splitting), got "
             f"{max_particle_growth!r}"
+        )
+    if checked["merge_area"] >= 1.0:  # a merge would make a column that splits again
+        raise ValueError(
+            f"merge_area must be in [0, 1) seeding cells (0: no merging), got {merge_area!r}"
         )
     return checked
 

@@ -76,6 +76,7 @@ rest_speed = 0.001           # m/s: the event ends once no particle is faster
 # stop_kinetic_fraction = 0.01  # ... or once the kinetic energy is this fraction of its
 #                              # peak (default 0.01; Bingham: 0, off)
 max_particle_growth = 1.0    # > 1: thinning flow splits particles, up to this many times as seeded
+merge_area = 0.4             # columns under this many seeding cells merge (piled-up flow); 0: off
 entrainment_coefficient = 0.0   # 1/m; > 0 needs [soil] depth
 update_topography = false    # take source and erosion out of the terrain, add the deposit
 source_in_topography = false # true: the DEM includes the released mass (pre-failure DEM)
@@ -102,7 +103,7 @@ SECTIONS = {
                  "yield_stress", "viscosity", "closure", "in_plane_stress", "mu", "xi"},
     "run": {"particle_spacing", "max_duration", "density", "fluid_density",
             "depth_threshold", "rest_speed", "stop_kinetic_fraction", "max_particle_growth",
-            "entrainment_coefficient", "update_topography",
+            "merge_area", "entrainment_coefficient", "update_topography",
             "source_in_topography", "output_interval"},
     "output": {"directory", "name", "geotiff", "ascii", "maps", "path", "animation",
                "particles", "deposit_threshold"},

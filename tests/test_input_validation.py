@@ -259,6 +259,11 @@ def test_rest_speed(grid, bad):
     assert_rejected(grid, "rest_speed", **valid(grid, rest_speed=bad))
 
 
+@pytest.mark.parametrize("bad", [-0.1, 1.0, 2.5, np.nan, "half"])
+def test_merge_area(grid, bad):
+    assert_rejected(grid, "merge_area", **valid(grid, merge_area=bad))
+
+
 @pytest.mark.parametrize("bad", ["frictional", {"tan_phi": 0.4}, 0.4, Frictional])
 def test_rheology_of_wrong_type(grid, bad):
     assert_rejected(grid, "rheology", **valid(grid, rheology=bad))

@@ -187,7 +187,7 @@ def test_only_merged_particles_split_back_with_splitting_off():
     np.testing.assert_array_equal(fields[VX, :5], 1.0)
 
 
-def funnel():
+def funnel(merge_area=0.4):
     """A 1 m layer released on the flank of a closed conical pit (slope 0.6) slides into
     it and piles up several metres deep: its resting particles crowd and merge."""
     grid = RasterModelGrid((41, 41), xy_spacing=1.0)
@@ -196,7 +196,8 @@ def funnel():
     grid.set_closed_boundaries_at_grid_edges(True, True, True, True)
     mask = (r > 6.0) & (r < 12.0) & (grid.x_of_node > 20.0)
     sph = SPHRunout(grid, source_mask=mask, source_thickness=1.0,
-                    rheology=Frictional(tan_phi=0.3), density=200.0, fluid_density=100.0)
+                    rheology=Frictional(tan_phi=0.3), density=200.0, fluid_density=100.0,
+                    merge_area=merge_area)
     top = float(np.max(grid.at_node["topographic__elevation"][mask])) + 1.0
     return sph, top
 
@@ -270,3 +271,11 @@ def test_dropping_the_gone_columns_keeps_the_others_in_order():
     assert (state.status[:5] != REMOVED).all()
     np.testing.assert_array_equal(state.merged_ids, [1])
     assert state.drop_removed() == 0
+
+
+def test_merge_area_zero_turns_merging_off():
+    sph, _ = funnel(merge_area=0.0)
+    sph.run_one_step()
+    assert sph.at_rest
+    assert len(sph.particles["x"]) == sph.n_particles
+    assert sph._sim.state.merged_ids.size == 0

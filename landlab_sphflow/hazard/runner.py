@@ -45,7 +45,8 @@ from .sampling import (
 from .store import MemberStore, member_key
 
 RUN_SETTINGS = ("particle_spacing", "max_duration", "depth_threshold", "rest_speed",
-                "stop_kinetic_fraction", "max_particle_growth", "density", "fluid_density")
+                "stop_kinetic_fraction", "max_particle_growth", "merge_area", "density",
+                "fluid_density")
 """SPHRunout keywords that ``run_settings`` may set for every member."""
 
 COMPONENT_DEFAULTS = {
