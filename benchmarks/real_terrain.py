@@ -2,6 +2,7 @@
 
     python benchmarks/real_terrain.py                         # both cases, AvaFrame and ours
     python benchmarks/real_terrain.py --case avaGar --skip-avaframe --wall-budget 240
+    python benchmarks/real_terrain.py --skip-avaframe --merge-area 0  # without merging
     AVAFRAME_PYTHON=/path/to/ava-venv/bin/python python benchmarks/real_terrain.py
 
 The data are read from ``../shared/data/avaframe-real`` (or ``$SPHFLOW_AVAFRAME_REAL``),
@@ -186,6 +187,8 @@ def main(argv=None):
                         help="our simulated seconds at most (default 400, AvaFrame's tEnd)")
     parser.add_argument("--chunk", type=float, default=0.5,
                         help="simulated seconds between energy audits (default 0.5)")
+    parser.add_argument("--merge-area", type=float, default=None,
+                        help="SPHRunout's merge_area (default its own; 0: no merging)")
     parser.add_argument("--out", type=pathlib.Path, default=None,
                         help="folder for the PNGs, JSON and AvaFrame's files (default: temp)")
     args = parser.parse_args(argv)
@@ -220,7 +223,8 @@ def main(argv=None):
 
         start = time.perf_counter()
         sph, audit = run_case(case, wall_budget=args.wall_budget, chunk=args.chunk,
-                              max_time=args.max_time, on_chunk=progress)
+                              max_time=args.max_time, on_chunk=progress,
+                              merge_area=args.merge_area)
         total = time.perf_counter() - start
         at = case.grid.at_node
         metrics = compare(case, at["runout__peak_flow_depth"], at["runout__peak_velocity"])

@@ -91,9 +91,10 @@ class SPHRunout(Component):
         merges with its nearest crowded neighbours, every 20 steps; a merged particle
         splits back where the flow thins again (:mod:`~landlab_sphflow.sph.merging`).
         It keeps the steps of thick flows and deposits cheap: on the real avalanche DEMs
-        of ``benchmarks/real_terrain.py`` it cut the wall time from 82 to 50 s (avaHit)
-        and from 13-15 to 7 s (avaGar) with the hazard metrics within 0.02 of what they
-        were (see ``docs/physics.md``). 0 turns merging off; at most just below 1.
+        of ``benchmarks/real_terrain.py`` it cut the wall time from 66 to 48 s (avaHit)
+        and from 12.7 to 7.0 s (avaGar; ``--merge-area 0`` for the runs without), with
+        the hazard metrics within 0.08 of what they were (see ``docs/physics.md``). 0
+        turns merging off; at most just below 1.
     progress : bool, optional
         Show a progress bar (simulated time) during whole-event runs, and say so (once
         per process) where the numba engine is about to compile (about a minute with an
