@@ -21,6 +21,7 @@ from .inputs import (
     seed_source,
 )
 from .interrupts import deferred_signals
+from .progress import simulated_time_bar
 from .rheology import RHEOLOGIES, Frictional
 from .simulation import MERGE_AREA, Simulation
 from .snapshots import SnapshotRecorder
@@ -86,15 +87,11 @@ class SPHRunout(Component):
         adds; on the real avalanche DEMs of ``benchmarks/real_terrain.py`` it tripled the
         wall time and left the hazard metrics as they were (see ``docs/physics.md``).
     merge_area : float, optional
-        Where the flow piles up, a particle whose column covers less than this many
-        seeding cells (its volume over its depth, over the particle spacing squared)
-        merges with its nearest crowded neighbours, every 20 steps; a merged particle
-        splits back where the flow thins again (:mod:`~landlab_sphflow.sph.merging`).
-        It keeps the steps of thick flows and deposits cheap: on the real avalanche DEMs
-        of ``benchmarks/real_terrain.py`` it cut the wall time from 66 to 48 s (avaHit)
-        and from 12.7 to 7.0 s (avaGar; ``--merge-area 0`` for the runs without), with
-        the hazard metrics within 0.08 of what they were (see ``docs/physics.md``). 0
-        turns merging off; at most just below 1.
+        Where the flow piles up, a particle whose column (volume over depth) covers less
+        than this many seeding cells merges with its nearest crowded neighbours; merged
+        particles split back where the flow thins (:mod:`~landlab_sphflow.sph.merging`).
+        It keeps thick flows and deposits cheap: avaHit 66 -> 48 s, avaGar 12.7 -> 7.0 s
+        (``benchmarks/real_terrain.py [--merge-area 0]``, ``docs/physics.md``). 0: off.
     progress : bool, optional
         Show a progress bar (simulated time) during whole-event runs, and say so (once
         per process) where the numba engine is about to compile (about a minute with an
@@ -300,16 +297,9 @@ class SPHRunout(Component):
             dt = positive("dt", dt)
         try:
             if dt is None:
-                bar = self._progress_bar(self._max_duration - sim.time)
-                try:
-                    self._advance(self._max_duration,
-                                  progress=None if bar is None else bar.update)
-                    if bar is not None and sim.at_rest:
-                        bar.set_postfix_str(f"at rest at {sim.time:.1f} s")
-                        bar.update(bar.total - bar.n)
-                finally:
-                    if bar is not None:
-                        bar.close()
+                with simulated_time_bar(self._progress, self._max_duration - sim.time,
+                                        sim) as update:
+                    self._advance(self._max_duration, progress=update)
             else:
                 self._advance(sim.time + dt, stop_at_rest=False)
         except KeyboardInterrupt:
@@ -336,14 +326,6 @@ class SPHRunout(Component):
                                 at["runout__deposit_thickness"])
         apply_terrain_change(self.grid, change, self._soil_field)
         self._topography_updated = True
-
-    def _progress_bar(self, total):
-        if not self._progress:
-            return None
-        from tqdm.auto import tqdm
-
-        return tqdm(total=total, unit="s", desc="SPHRunout", leave=False,
-                    bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s simulated [{elapsed}]")
 
     def _write_fields(self, whole=False):
         write_outputs(self.grid, self._sim, self._finished or self.at_rest, whole)
