@@ -50,10 +50,6 @@ def own_cell_node(fields, i, kind, geometry, value, volume, momentum):
     momentum[node] += fields[VOL, i] * value
 
 
-ROW_NODES = 2 * int(math.ceil(SUPPORT * MAX_FOOTPRINT)) + 2
-"""Most nodes in a row of a kernel footprint."""
-
-
 @njit(cache=True, inline="always")
 def chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols):
     """Columns of row ``row`` of a footprint ``[col_lo, col_hi]`` that are on the grid and
@@ -83,10 +79,24 @@ def row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out):
 
 
 @njit(cache=True)
-def kernel_scale(fields, i, kind, geometry, out):
-    """Particle i's volume over the sum of its kernel weights at the nodes of its
-    footprint (0 if no node that is not a wall is in reach); ``out``: ``ROW_NODES`` of
-    scratch."""
+def footprint_size(fields, i, kind, geometry):
+    """How many nodes of particle i's footprint on the grid :func:`kernel_weights` weighs."""
+    n_rows, n_cols = kind.shape
+    row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
+    reach = SUPPORT * ell
+    size = 0
+    for row in range(max(row_lo, 0), min(row_hi, n_rows - 1) + 1):
+        lo, hi = chord_columns(fields[X, i], fields[Y, i], row, reach, col_lo, col_hi,
+                               geometry, n_cols)
+        size += max(hi - lo + 1, 0)
+    return size
+
+
+@njit(cache=True)
+def kernel_weights(fields, i, kind, geometry, weights):
+    """Particle i's kernel weights at the nodes of its footprint, row by row, into
+    ``weights`` (:func:`footprint_size` of them), and its volume over their sum (0 if no
+    node that is not a wall is in reach): the scale of its shares."""
     n_rows, n_cols = kind.shape
     x = fields[X, i]
     y = fields[Y, i]
@@ -94,11 +104,16 @@ def kernel_scale(fields, i, kind, geometry, out):
     inv_support, w_norm, _ = kernel_constants(ell)
     reach = SUPPORT * ell
     total = 0.0
+    at = 0
     for row in range(max(row_lo, 0), min(row_hi, n_rows - 1) + 1):
         lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
+        if hi < lo:
+            continue
+        out = weights[at:at + hi - lo + 1]
         row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out)
         for k in range(hi - lo + 1):  # in order: the sum of a node-by-node loop, bit for bit
             total += out[k]
+        at += hi - lo + 1
     return fields[VOL, i] / total if total > 0.0 else 0.0
 
 
@@ -114,11 +129,11 @@ def footprint_rows(fields, i, kind, geometry, scale):
 
 
 @njit(cache=True)
-def spread_kernel_rows(fields, i, kind, geometry, scale, first, last, volume, momentum, out):
-    """Add particle i's share (volume x kernel weight x ``scale``, and that x its speed)
+def spread_kernel_rows(fields, i, kind, geometry, scale, weights, first, last, volume,
+                       momentum):
+    """Add particle i's share (its kernel ``weights`` x ``scale``, and that x its speed)
     to the nodes of its footprint in rows ``first`` .. ``last`` (on the grid); with
-    ``scale`` 0 all its volume to its own cell's node if that lies in those rows.
-    ``out``: ``ROW_NODES`` of scratch."""
+    ``scale`` 0 all its volume to its own cell's node if that lies in those rows."""
     speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
     n_cols = kind.shape[1]
     if scale == 0.0:
@@ -129,31 +144,44 @@ def spread_kernel_rows(fields, i, kind, geometry, scale, first, last, volume, mo
     x = fields[X, i]
     y = fields[Y, i]
     row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
-    inv_support, w_norm, _ = kernel_constants(ell)
     reach = SUPPORT * ell
-    for row in range(max(row_lo, first), min(row_hi, last, kind.shape[0] - 1) + 1):
+    at = 0
+    for row in range(max(row_lo, 0), min(row_hi, last, kind.shape[0] - 1) + 1):
         lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
-        row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out)
-        base = row * n_cols + lo
-        for k in range(hi - lo + 1):  # a zero share adds nothing, bit for bit
-            share = scale * out[k]
-            volume[base + k] += share
-            momentum[base + k] += share * speed
+        if hi < lo:
+            continue
+        if row >= first:
+            base = row * n_cols + lo
+            for k in range(hi - lo + 1):  # a zero share adds nothing, bit for bit
+                volume[base + k] += scale * weights[at + k]
+            if speed > 0.0:  # (at rest it adds nothing)
+                for k in range(hi - lo + 1):
+                    momentum[base + k] += scale * weights[at + k] * speed
+        at += hi - lo + 1
 
 
 BAND_ROWS = 8
 """Rows of nodes per band of the parallel kernel scatter."""
 SCALE_CHUNKS = 64
-"""Chunks of particles the normalisations are shared out in (one scratch row each)."""
+"""Chunks of particles the footprint sizes and weights are shared out in."""
 
 
 @njit(cache=True)
-def scale_chunk(fields, wide, kind, geometry, first, last, scale, bands):
-    """For the particles ``wide[first:last]``: ``scale`` (:func:`kernel_scale`) and the
-    first and last band of rows each reaches (``bands[0]``, ``bands[1]``)."""
-    out = np.empty(ROW_NODES)
+def size_chunk(fields, wide, kind, geometry, first, last, sizes):
+    """:func:`footprint_size` of the particles ``wide[first:last]`` into ``sizes[first + 1:
+    last + 1]``."""
     for k in range(first, last):
-        scale[k] = kernel_scale(fields, wide[k], kind, geometry, out)
+        sizes[k + 1] = footprint_size(fields, wide[k], kind, geometry)
+
+
+@njit(cache=True)
+def weigh_chunk(fields, wide, kind, geometry, first, last, offsets, weights, scale, bands):
+    """For the particles ``wide[first:last]``: their kernel weights (into ``weights`` from
+    ``offsets``), ``scale`` (:func:`kernel_weights`) and the first and last band of rows
+    each reaches (``bands[0]``, ``bands[1]``)."""
+    for k in range(first, last):
+        scale[k] = kernel_weights(fields, wide[k], kind, geometry,
+                                  weights[offsets[k]:offsets[k + 1]])
         lo, hi = footprint_rows(fields, wide[k], kind, geometry, scale[k])
         bands[0, k] = lo // BAND_ROWS
         bands[1, k] = hi // BAND_ROWS
@@ -180,15 +208,17 @@ def list_by_band(bands, n_bands):
 
 
 @njit(cache=True)
-def spread_band(fields, wide, kind, geometry, scale, band, band_start, entries, volume,
+def spread_band(fields, wide, kind, geometry, shares, band, band_start, entries, volume,
                 momentum):
-    """Add the particles listed for band ``band`` to its rows, in list order."""
-    out = np.empty(ROW_NODES)
+    """Add the particles listed for band ``band`` to its rows, in list order (``shares``
+    = ``(scale, offsets, weights)``)."""
+    scale, offsets, weights = shares
     first = band * BAND_ROWS
     for e in range(band_start[band], band_start[band + 1]):
         k = entries[e]
-        spread_kernel_rows(fields, wide[k], kind, geometry, scale[k], first,
-                           first + BAND_ROWS - 1, volume, momentum, out)
+        spread_kernel_rows(fields, wide[k], kind, geometry, scale[k],
+                           weights[offsets[k]:offsets[k + 1]], first, first + BAND_ROWS - 1,
+                           volume, momentum)
 
 
 @njit(cache=True, parallel=True)
@@ -200,20 +230,30 @@ def spread_wide(fields, wide, kind, geometry, volume, momentum):
     none in reach gives all to its own cell's node). The normalisations come first, in
     chunks of particles; then the rows of nodes are cut into bands of ``BAND_ROWS``, each
     band lists the particles that reach it in index order and one thread adds them to its
-    rows. Every node thus sums its particles in index order whatever the threads. (The
-    loop bodies are calls: numba's parallel loops compile slowly in proportion to them.)
+    rows. Every node thus sums its particles in index order whatever the threads. Each
+    particle's weights are worked out once, stored by the normalisation and read by the
+    bands. (The loop bodies are calls: numba's parallel loops compile slowly in proportion
+    to them.)
     """
     m = len(wide)
+    per_chunk = (m + SCALE_CHUNKS - 1) // SCALE_CHUNKS
+    offsets = np.zeros(m + 1, dtype=np.int64)
+    for chunk in prange(SCALE_CHUNKS):
+        size_chunk(fields, wide, kind, geometry, min(chunk * per_chunk, m),
+                   min((chunk + 1) * per_chunk, m), offsets)
+    for k in range(m):
+        offsets[k + 1] += offsets[k]
+    weights = np.empty(offsets[m])
     scale = np.empty(m)
     bands = np.empty((2, m), dtype=np.int64)
-    per_chunk = (m + SCALE_CHUNKS - 1) // SCALE_CHUNKS
     for chunk in prange(SCALE_CHUNKS):
-        scale_chunk(fields, wide, kind, geometry, min(chunk * per_chunk, m),
-                    min((chunk + 1) * per_chunk, m), scale, bands)
+        weigh_chunk(fields, wide, kind, geometry, min(chunk * per_chunk, m),
+                    min((chunk + 1) * per_chunk, m), offsets, weights, scale, bands)
     n_bands = (kind.shape[0] + BAND_ROWS - 1) // BAND_ROWS
     band_start, entries = list_by_band(bands, n_bands)
     half = (n_bands + 1) // 2
     for p in prange(n_bands):
         # even bands first, then odd ones: neighbouring bands go to different threads
-        spread_band(fields, wide, kind, geometry, scale, 2 * p if p < half else
-                    2 * (p - half) + 1, band_start, entries, volume, momentum)
+        spread_band(fields, wide, kind, geometry, (scale, offsets, weights),
+                    2 * p if p < half else 2 * (p - half) + 1, band_start, entries, volume,
+                    momentum)
