@@ -1,11 +1,11 @@
 """The kernel scatter: particles wider than a cell spread over the nodes of their footprint.
 
 A particle in a thin sheet, whose neighbours lie further apart than the nodes, is mapped
-with the Wendland kernel of a smoothing length 1.3 sqrt(V/h) (its spacing; between
-``MIN_FOOTPRINT`` and ``MAX_FOOTPRINT`` node spacings), its weights renormalised over the
-nodes that are not walls so that its volume is kept exactly. The scatter runs in bands of
-node rows, each summing its particles in index order: the sums of a serial scatter, on any
-number of threads. :mod:`.mapping` maps the particles within a cell and calls this.
+with the Wendland kernel of a smoothing length ``MAP_RATIO`` sqrt(V/h) (sqrt(V/h) is its
+spacing; between ``MIN_FOOTPRINT`` and ``MAX_FOOTPRINT`` node spacings), its weights
+renormalised over the nodes that are not walls so that its volume is kept exactly. The
+scatter runs in bands of node rows, each summing its particles in index order: the sums of
+a serial scatter, on any number of threads. :mod:`.mapping` maps the particles within a cell and calls this.
 """
 import math
 
@@ -16,9 +16,15 @@ from ..layout import DX, DY, X0, Y0
 from ..particles import VOL, VX, VY, ZX, ZY, H, X, Y
 from ..terrain import WALL
 from .boundaries import node_of
-from .kernels import SMOOTHING_RATIO, SUPPORT, kernel_constants, kernel_w_from
+from .kernels import SUPPORT, kernel_constants, kernel_w_from
 from .rates import surface_speed
 
+MAP_RATIO = 1.0
+"""A wide particle's mapping smoothing length over its spacing sqrt(V/h): its kernel
+reaches two spacings, about 12 particles of a sheet to a node. A square lattice of spacing
+1.2 to 3 cells maps to a depth uniform to 0.9-1.5 % (standard deviation; 0.3-0.4 % at the
+engine's 1.3, 2.8-4.3 % at 0.8: ``python benchmarks/map_ripple.py``), and the scatter's
+work goes as its square."""
 MIN_FOOTPRINT = 0.5
 MAX_FOOTPRINT = 4.0
 """Bounds of a particle's mapping smoothing length, in node spacings."""
@@ -28,7 +34,7 @@ MAX_FOOTPRINT = 4.0
 def footprint(fields, i, geometry):
     """Window of nodes and smoothing length over which particle ``i`` is mapped."""
     cell = min(geometry[DX], geometry[DY])
-    ell = SMOOTHING_RATIO * math.sqrt(fields[VOL, i] / fields[H, i])
+    ell = MAP_RATIO * math.sqrt(fields[VOL, i] / fields[H, i])
     ell = min(max(ell, MIN_FOOTPRINT * cell), MAX_FOOTPRINT * cell)
     reach = SUPPORT * ell
     x = fields[X, i]
