@@ -117,3 +117,29 @@ def test_kernel_scatter_is_the_same_on_one_and_two_threads():
     finally:
         numba.set_num_threads(previous)
     assert np.array_equal(one[0], two[0]) and np.array_equal(one[1], two[1])
+
+
+@pytest.mark.parametrize("spacing", [1.2, 2.0, 3.0])
+def test_a_uniform_sheet_of_wide_particles_maps_uniform(spacing):
+    """A square lattice of equal particles wider than a cell (a uniform sheet 0.1 m deep)
+    maps to a depth within 2 % (standard deviation) and 6 % (range) of the sheet's over its
+    interior, at spacings of 1.2 to 3 cells: the mapping kernel smooths the lattice out
+    (``benchmarks/map_ripple.py`` prints the figures: 0.9-1.5 % and 3.2-5.1 %)."""
+    depth, per_side = 0.1, 20
+    a, b = np.meshgrid(np.arange(per_side), np.arange(per_side))
+    x = (12.3 + spacing * a.ravel()) * DX
+    y = (12.7 + spacing * b.ravel()) * DY
+    shape = (int(per_side * spacing) + 25,) * 2
+    fields = np.zeros((N_FIELDS, x.size))
+    fields[X], fields[Y], fields[H] = x, y, depth
+    fields[VOL] = depth * (spacing * DX) * (spacing * DY)
+    geometry = np.zeros(16)
+    geometry[mapping.DX], geometry[mapping.DY] = DX, DY
+    volume, _ = mapped(fields, np.zeros(x.size, dtype=np.int8), np.zeros(shape, np.int8),
+                       geometry)
+    assert volume.sum() == pytest.approx(fields[VOL].sum(), rel=1e-13)
+    lo, hi = int(12 + 0.3 * per_side * spacing), int(12 + 0.7 * per_side * spacing)
+    inner = volume.reshape(shape)[lo:hi, lo:hi] / (DX * DY)
+    assert inner.mean() == pytest.approx(depth, rel=0.01)
+    assert inner.std() / depth <= 0.02
+    assert (inner.max() - inner.min()) / depth <= 0.06
