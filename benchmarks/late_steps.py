@@ -4,9 +4,10 @@
 
 Steps the demo's saturated case (``sphflow demo``'s set-up, 5880 particles) in chunks of
 ``CHUNK_STEPS`` engine steps until the event ends as the demo's does (the engine's stop
-at rest: t = 43.3 s, 1,564 steps), keeping a copy of the engine's state at the start of
-every chunk; with ``--creep`` on until the friction has stopped every particle (t = 58.7
-s, 1,726 steps: the last 162 steps creep in a mass the demo has already frozen). Then it times the chunks of the first and of the last
+at rest: t = 44.0 s, 1,534 steps in these chunks), keeping a copy of the engine's state at
+the start of every chunk; with ``--creep`` on until the friction has stopped every
+particle (t = 58.7 s, 1,726 steps: the last ones creep in a mass the demo would have
+frozen). Then it times the chunks of the first and of the last
 quarter of the steps again from those copies, an early chunk and a late one in turn,
 ``rounds`` times (default 3), and prints the engine's wall time per particle-step of each
 quarter (each chunk's median over the rounds, weighted by its steps) and their ratio
@@ -52,7 +53,8 @@ def main(growth, rounds, creep):
     total = sim.n_steps
     early = [s for s, done in starts if done + CHUNK_STEPS <= 0.25 * total]
     late = [s for s, done in starts if done >= 0.75 * total]
-    print(f"max_particle_growth {growth}{', creeping on' if creep else ''}: {total} steps to t = {sim.time:.1f} s, "
+    print(f"max_particle_growth {growth}{', creeping on' if creep else ''}: {total} steps to "
+          f"t = {sim.time:.1f} s, "
           f"{sim.state.n} particles at the end ({sim.state.next_id} seeded or split off); "
           f"{len(early)} early and {len(late)} late chunks, {rounds} rounds")
     costs = {"early": np.empty((rounds, len(early))), "late": np.empty((rounds, len(late)))}

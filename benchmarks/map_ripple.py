@@ -41,7 +41,7 @@ def plain_depth(spacing, ratio):
     ell = ratio * spacing
     reach = 2.0 * ell
     depth = np.zeros(shape)
-    for xi, yi in zip(x, y):
+    for xi, yi in zip(x, y, strict=True):
         cols = np.arange(math.ceil(xi - reach), math.floor(xi + reach) + 1)
         rows = np.arange(math.ceil(yi - reach), math.floor(yi + reach) + 1)
         r = np.hypot(cols[None, :] - xi, rows[:, None] - yi)

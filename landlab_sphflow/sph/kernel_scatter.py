@@ -5,7 +5,8 @@ with the Wendland kernel of a smoothing length ``MAP_RATIO`` sqrt(V/h) (sqrt(V/h
 spacing; between ``MIN_FOOTPRINT`` and ``MAX_FOOTPRINT`` node spacings), its weights
 renormalised over the nodes that are not walls so that its volume is kept exactly. The
 scatter runs in bands of node rows, each summing its particles in index order: the sums of
-a serial scatter, on any number of threads. :mod:`.mapping` maps the particles within a cell and calls this.
+a serial scatter, on any number of threads. :mod:`.mapping` maps the particles within a
+cell and calls this.
 """
 import math
 
