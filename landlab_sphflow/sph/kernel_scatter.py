@@ -58,21 +58,6 @@ def own_cell_node(fields, i, kind, geometry, value, volume, momentum):
 
 
 @njit(cache=True, inline="always")
-def chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols):
-    """Columns of row ``row`` of a footprint ``[col_lo, col_hi]`` that are on the grid and
-    can lie within ``reach`` of (x, y), with a node to spare on each side (the nodes left
-    out all weigh exactly zero). An empty range has lo > hi."""
-    dy = geometry[Y0] + row * geometry[DY] - y
-    room = reach * reach - dy * dy
-    if room <= 0.0:
-        return 0, -1
-    half = math.sqrt(room)
-    lo = max(int(math.floor((x - half - geometry[X0]) / geometry[DX])), col_lo, 0)
-    hi = min(int(math.ceil((x + half - geometry[X0]) / geometry[DX])), col_hi, n_cols - 1)
-    return lo, hi
-
-
-@njit(cache=True, inline="always")
 def row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out):
     """Kernel weights of the nodes ``lo`` .. ``hi`` (on the grid) of row ``row`` for a
     particle at (x, y) into ``out[0 : hi - lo + 1]``, 0 on walls (a loop without
@@ -85,42 +70,40 @@ def row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out):
         out[col - lo] = w if kind[row, col] != WALL else 0.0
 
 
+@njit(cache=True, inline="always")
+def footprint_on_grid(fields, i, kind, geometry):
+    """Rows and columns ``(row_lo, row_hi, col_lo, col_hi)`` of particle i's footprint
+    window that are on the grid (empty if lo > hi), and its smoothing length."""
+    row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
+    return (max(row_lo, 0), min(row_hi, kind.shape[0] - 1), max(col_lo, 0),
+            min(col_hi, kind.shape[1] - 1), ell)
+
+
 @njit(cache=True)
 def footprint_size(fields, i, kind, geometry):
-    """How many nodes of particle i's footprint on the grid :func:`kernel_weights` weighs."""
-    n_rows, n_cols = kind.shape
-    row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
-    reach = SUPPORT * ell
-    size = 0
-    for row in range(max(row_lo, 0), min(row_hi, n_rows - 1) + 1):
-        lo, hi = chord_columns(fields[X, i], fields[Y, i], row, reach, col_lo, col_hi,
-                               geometry, n_cols)
-        size += max(hi - lo + 1, 0)
-    return size
+    """How many nodes of particle i's footprint window on the grid :func:`kernel_weights`
+    weighs."""
+    row_lo, row_hi, col_lo, col_hi, _ = footprint_on_grid(fields, i, kind, geometry)
+    return max(row_hi - row_lo + 1, 0) * max(col_hi - col_lo + 1, 0)
 
 
 @njit(cache=True)
 def kernel_weights(fields, i, kind, geometry, weights):
-    """Particle i's kernel weights at the nodes of its footprint, row by row, into
-    ``weights`` (:func:`footprint_size` of them), and its volume over their sum (0 if no
-    node that is not a wall is in reach): the scale of its shares."""
-    n_rows, n_cols = kind.shape
+    """Particle i's kernel weights at the nodes of its footprint window on the grid, row
+    by row, into ``weights`` (:func:`footprint_size` of them: those beyond its support
+    weigh exactly 0, and so add nothing), and its volume over their sum (0 if no node that
+    is not a wall is in reach): the scale of its shares."""
     x = fields[X, i]
     y = fields[Y, i]
-    row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
+    row_lo, row_hi, col_lo, col_hi, ell = footprint_on_grid(fields, i, kind, geometry)
     inv_support, w_norm, _ = kernel_constants(ell)
-    reach = SUPPORT * ell
+    width = col_hi - col_lo + 1
     total = 0.0
-    at = 0
-    for row in range(max(row_lo, 0), min(row_hi, n_rows - 1) + 1):
-        lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
-        if hi < lo:
-            continue
-        out = weights[at:at + hi - lo + 1]
-        row_weights(kind, geometry, x, y, row, lo, hi, inv_support, w_norm, out)
-        for k in range(hi - lo + 1):  # in order: the sum of a node-by-node loop, bit for bit
+    for row in range(row_lo, row_hi + 1):
+        out = weights[(row - row_lo) * width:(row - row_lo + 1) * width]
+        row_weights(kind, geometry, x, y, row, col_lo, col_hi, inv_support, w_norm, out)
+        for k in range(width):  # in order: the sum of a node-by-node loop, bit for bit
             total += out[k]
-        at += hi - lo + 1
     return fields[VOL, i] / total if total > 0.0 else 0.0
 
 
@@ -131,8 +114,8 @@ def footprint_rows(fields, i, kind, geometry, scale):
     if scale == 0.0:
         row, _ = node_of(geometry, kind.shape[0], kind.shape[1], fields[X, i], fields[Y, i])
         return row, row
-    row_lo, row_hi, _, _, _ = footprint(fields, i, geometry)
-    return max(row_lo, 0), min(row_hi, kind.shape[0] - 1)
+    row_lo, row_hi, _, _, _ = footprint_on_grid(fields, i, kind, geometry)
+    return row_lo, row_hi
 
 
 @njit(cache=True)
@@ -148,23 +131,16 @@ def spread_kernel_rows(fields, i, kind, geometry, scale, weights, first, last, v
         if first <= row <= last:
             own_cell_node(fields, i, kind, geometry, speed, volume, momentum)
         return
-    x = fields[X, i]
-    y = fields[Y, i]
-    row_lo, row_hi, col_lo, col_hi, ell = footprint(fields, i, geometry)
-    reach = SUPPORT * ell
-    at = 0
-    for row in range(max(row_lo, 0), min(row_hi, last, kind.shape[0] - 1) + 1):
-        lo, hi = chord_columns(x, y, row, reach, col_lo, col_hi, geometry, n_cols)
-        if hi < lo:
-            continue
-        if row >= first:
-            base = row * n_cols + lo
-            for k in range(hi - lo + 1):  # a zero share adds nothing, bit for bit
-                volume[base + k] += scale * weights[at + k]
-            if speed > 0.0:  # (at rest it adds nothing)
-                for k in range(hi - lo + 1):
-                    momentum[base + k] += scale * weights[at + k] * speed
-        at += hi - lo + 1
+    row_lo, row_hi, col_lo, col_hi, _ = footprint_on_grid(fields, i, kind, geometry)
+    width = col_hi - col_lo + 1
+    for row in range(max(row_lo, first), min(row_hi, last) + 1):
+        at = (row - row_lo) * width
+        base = row * n_cols + col_lo
+        for k in range(width):  # a zero share adds nothing, bit for bit
+            volume[base + k] += scale * weights[at + k]
+        if speed > 0.0:  # (at rest it adds nothing)
+            for k in range(width):
+                momentum[base + k] += scale * weights[at + k] * speed
 
 
 BAND_ROWS = 8
