@@ -9,6 +9,11 @@ lattice's scale. Prints its standard deviation and its range over the mean for t
 engine's mapping ratio (``kernel_scatter.MAP_RATIO``, the engine's own scatter) and, with
 a plain scatter written out here, for the engine's SPH smoothing ratio 1.3 and for 0.8.
 The scatter's work grows as the kernel's area, the ratio squared.
+
+A second table does the same for lattices of particles narrower than a cell (spacings
+0.3-0.9 cells, square and stretched 2:1 along x, as in a dam break's rarefaction), which
+the engine maps with quadratic B-splines over the nine nodes around their own, against
+the bilinear weights over four nodes it used until 2026-12-18 (written out here).
 """
 import math
 
@@ -67,6 +72,45 @@ def engine_depth(spacing):
     return volume.reshape(shape)
 
 
+NARROW_SPACINGS = (0.3, 0.45, 0.62, 0.8, 0.9)
+
+
+def narrow_lattice(spacing, stretch):
+    """A lattice of spacing ``spacing`` x ``stretch`` along x and ``spacing`` along y
+    over the square [12, 32) (node spacing 1), and the grid's shape."""
+    x1 = np.arange(12.0 + OFFSET[0] * spacing, 32.0, spacing * stretch)
+    y1 = np.arange(12.0 + OFFSET[1] * spacing, 32.0, spacing)
+    x, y = (a.ravel() for a in np.meshgrid(x1, y1))
+    return x, y, (45, 45)
+
+
+def narrow_depths(spacing, stretch):
+    """(engine, bilinear) depth of a narrow lattice of unit depth."""
+    x, y, shape = narrow_lattice(spacing, stretch)
+    area = spacing * spacing * stretch
+    fields = np.zeros((N_FIELDS, x.size))
+    fields[X], fields[Y], fields[H], fields[VOL] = x, y, 1.0, area
+    geometry = np.zeros(16)
+    geometry[mapping.DX] = geometry[mapping.DY] = 1.0
+    kind = np.zeros(shape, dtype=np.int8)
+    volume = np.zeros(kind.size)
+    mapping.map_volume(fields, np.zeros(x.size, dtype=np.int8), x.size, kind, geometry,
+                       volume, np.zeros(kind.size))
+    bilinear = np.zeros(shape)
+    col, row = np.floor(x).astype(int), np.floor(y).astype(int)
+    tx, ty = x - col, y - row
+    for dr, dc, w in ((0, 0, (1 - tx) * (1 - ty)), (0, 1, tx * (1 - ty)),
+                      (1, 0, (1 - tx) * ty), (1, 1, tx * ty)):
+        np.add.at(bilinear, (row + dr, col + dc), w * area)
+    return volume.reshape(shape), bilinear
+
+
+def narrow_ripple(depth):
+    """(standard deviation, range) over the mean well inside the lattice."""
+    inner = depth[16:28, 16:28]
+    return inner.std() / inner.mean(), (inner.max() - inner.min()) / inner.mean()
+
+
 def ripple(depth, spacing):
     """(standard deviation, range) over the mean in the middle of the sheet."""
     lo = int(12 + 0.3 * PER_SIDE * spacing)
@@ -88,6 +132,16 @@ def main():
     engine = ripple(engine_depth(2.0), 2.0)
     print(f"check, spacing 2: plain scatter at the engine's ratio {100 * plain[0]:.2f} %, "
           f"engine {100 * engine[0]:.2f} %")
+    print()
+    print("narrow particles: spacing (cells) x stretch | engine (quadratic): std / range "
+          "| bilinear: std / range")
+    for stretch in (1.0, 2.0):
+        for spacing in NARROW_SPACINGS:
+            if spacing * stretch > 1.0:
+                continue
+            cells = [narrow_ripple(d) for d in narrow_depths(spacing, stretch)]
+            print(f"{spacing:>5} x {stretch} | " + " | ".join(
+                f"{100 * s:.2f} % / {100 * g:.1f} %" for s, g in cells))
 
 
 if __name__ == "__main__":

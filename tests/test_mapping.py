@@ -14,8 +14,15 @@ SHAPE = (37, 29)
 DX = DY = 2.0
 
 
+def quadratic_spline(d):
+    """The three weights of the quadratic B-spline for an offset d in [-1/2, 1/2] from
+    the nearest node."""
+    return 0.5 * (0.5 - d) ** 2, 0.75 - d * d, 0.5 * (0.5 + d) ** 2
+
+
 def reference_scatter(fields, status, kind, geometry):
-    """Node by node, particle by particle: bilinear for particles within a cell, the
+    """Node by node, particle by particle: quadratic B-splines over the nine nodes around
+    their own for particles within a cell (nodes clamped off the perimeter), the
     kernel over the whole square footprint for wider ones, weights renormalised over the
     nodes that are not walls (the same rules, written plainly)."""
     n_rows, n_cols = kind.shape
@@ -31,11 +38,14 @@ def reference_scatter(fields, status, kind, geometry):
         if fields[VOL, i] > fields[H, i] * DX * DY:
             wide.append((i, speed))
             continue
+        corners = []
         fx, fy = (fields[X, i] - x0) / DX, (fields[Y, i] - y0) / DY
-        col, row = int(math.floor(fx)), int(math.floor(fy))
-        tx, ty = fx - col, fy - row
-        corners = [(row, col, (1 - tx) * (1 - ty)), (row, col + 1, tx * (1 - ty)),
-                   (row + 1, col, (1 - tx) * ty), (row + 1, col + 1, tx * ty)]
+        col, row = int(math.floor(fx + 0.5)), int(math.floor(fy + 0.5))
+        dx, dy = fx - col, fy - row
+        col, row = min(max(col, 1), n_cols - 2), min(max(row, 1), n_rows - 2)
+        for a, wy in enumerate(quadratic_spline(dy)):
+            for b, wx in enumerate(quadratic_spline(dx)):
+                corners.append((row - 1 + a, col - 1 + b, wy * wx))
         corners = [(r, c, w if kind[r, c] != WALL else 0.0) for r, c, w in corners]
         total = sum(w for _, _, w in corners)
         for r, c, w in corners:
@@ -140,6 +150,33 @@ def test_a_uniform_sheet_of_wide_particles_maps_uniform(spacing):
     assert volume.sum() == pytest.approx(fields[VOL].sum(), rel=1e-13)
     lo, hi = int(12 + 0.3 * per_side * spacing), int(12 + 0.7 * per_side * spacing)
     inner = volume.reshape(shape)[lo:hi, lo:hi] / (DX * DY)
+    assert inner.mean() == pytest.approx(depth, rel=0.01)
+    assert inner.std() / depth <= 0.02
+    assert (inner.max() - inner.min()) / depth <= 0.06
+
+
+@pytest.mark.parametrize("spacing, stretch", [(0.3, 1.0), (0.62, 1.0), (0.8, 1.0),
+                                              (0.45, 2.0)])
+def test_a_uniform_lattice_of_narrow_particles_maps_uniform(spacing, stretch):
+    """A lattice of particles narrower than a cell (a uniform flow 2 m deep, spacing in
+    cells, ``stretch`` x that along x as in a rarefaction) maps within 2 % (standard
+    deviation) and 6 % (range) of its depth over its interior: the quadratic weights
+    leave 0.1-1.3 % and 0.4-4.9 %, where bilinear ones left 1.7-7.4 % and 5-29 %
+    (``benchmarks/map_ripple.py``)."""
+    depth = 2.0
+    x1 = np.arange(12.0 + 0.3 * spacing, 32.0, spacing * stretch) * DX
+    y1 = np.arange(12.0 + 0.7 * spacing, 32.0, spacing) * DY
+    x, y = (a.ravel() for a in np.meshgrid(x1, y1))
+    shape = (45, 45)
+    fields = np.zeros((N_FIELDS, x.size))
+    fields[X], fields[Y], fields[H] = x, y, depth
+    fields[VOL] = depth * (spacing * stretch * DX) * (spacing * DY)
+    geometry = np.zeros(16)
+    geometry[mapping.DX], geometry[mapping.DY] = DX, DY
+    volume, _ = mapped(fields, np.zeros(x.size, dtype=np.int8), np.zeros(shape, np.int8),
+                       geometry)
+    assert volume.sum() == pytest.approx(fields[VOL].sum(), rel=1e-13)
+    inner = volume.reshape(shape)[16:28, 16:28] / (DX * DY)
     assert inner.mean() == pytest.approx(depth, rel=0.01)
     assert inner.std() / depth <= 0.02
     assert (inner.max() - inner.min()) / depth <= 0.06

@@ -3,9 +3,10 @@
 Each particle spreads its volume over nodes with weights renormalised over the nodes that
 are not walls, so the mapped depth times the cell area sums exactly to the particles'
 volume. The footprint follows the area a particle covers, sqrt(V/h) (its spacing): a
-particle no wider than a cell goes to the four nodes around it (bilinear weights); a wider
-one, in a thin sheet whose particles lie further apart than the nodes, to the nodes within
-its kernel (up to four cells), so the field stays continuous. Speed at a node is the
+particle no wider than a cell goes to the nine nodes around its own (quadratic B-spline
+weights); a wider one, in a thin sheet whose particles lie further apart than the nodes,
+to the nodes within its kernel (up to four cells), so the field stays continuous (the two
+spread alike where they meet: a standard deviation of 0.5 and 0.53 cells). Speed at a node is the
 volume-weighted mean particle speed along the basal surface. Only the window of nodes
 around the particles is visited, so the cost follows the flow, not the raster. The kernel
 scatter of the wider particles is :mod:`.kernel_scatter`; the result does not depend on
@@ -31,41 +32,44 @@ def covers_one_cell(fields, i, geometry):
 
 
 @njit(cache=True, inline="always")
-def spread_bilinear(fields, i, kind, geometry, value, volume, momentum):
-    """Add particle i's volume (and volume x ``value``) to the four nodes around it.
+def quadratic_weights(f):
+    """Quadratic B-spline weights of the nodes c - 1, c, c + 1 for a point at fractional
+    node coordinate ``f``, c its nearest node: ``(c, (w_-1, w_0, w_+1))``, summing to 1."""
+    c = int(math.floor(f + 0.5))
+    d = f - c
+    return c, (0.5 * (0.5 - d) * (0.5 - d), 0.75 - d * d, 0.5 * (0.5 + d) * (0.5 + d))
 
-    Bilinear weights, renormalised over the nodes that are not walls. A live particle lies
-    in the cell of an active node, which is never on the grid's perimeter (Landlab's
-    perimeter nodes are boundary nodes), so the four nodes exist; the clamp only keeps
-    memory safe. Should all four be walls, the nearest node takes it all. (Written out
-    node by node: a shared per-node helper with bounds tests ran 3x slower.)
+
+@njit(cache=True, inline="always")
+def spread_quadratic(fields, i, kind, geometry, value, volume, momentum):
+    """Add particle i's volume (and volume x ``value``) to the nine nodes around its own.
+
+    Weights are the products of quadratic B-splines in x and y (a continuous first
+    derivative, so a flow whose particles lie on a lattice that does not fit the nodes'
+    maps smooth: the bilinear weights' kink left a ripple of several per cent),
+    renormalised over the nodes that are not walls. A live particle lies in the cell of
+    an active node, never on the grid's perimeter, so the nine nodes exist; the clamp only
+    keeps memory safe. Should all nine be walls, the nearest node takes it all.
     """
     n_rows, n_cols = kind.shape
-    fx = (fields[X, i] - geometry[X0]) / geometry[DX]
-    fy = (fields[Y, i] - geometry[Y0]) / geometry[DY]
-    col = min(max(int(math.floor(fx)), 0), n_cols - 2)
-    row = min(max(int(math.floor(fy)), 0), n_rows - 2)
-    tx = fx - col
-    ty = fy - row
-    # the clamp keeps all four nodes on the grid: only walls need a test
-    w0 = (1.0 - tx) * (1.0 - ty) if kind[row, col] != WALL else 0.0
-    w1 = tx * (1.0 - ty) if kind[row, col + 1] != WALL else 0.0
-    w2 = (1.0 - tx) * ty if kind[row + 1, col] != WALL else 0.0
-    w3 = tx * ty if kind[row + 1, col + 1] != WALL else 0.0
-    total = w0 + w1 + w2 + w3
+    col, wx = quadratic_weights((fields[X, i] - geometry[X0]) / geometry[DX])
+    row, wy = quadratic_weights((fields[Y, i] - geometry[Y0]) / geometry[DY])
+    col = min(max(col, 1), n_cols - 2)
+    row = min(max(row, 1), n_rows - 2)
+    total = 0.0
+    for a in range(3):
+        for b in range(3):
+            total += wy[a] * wx[b] if kind[row - 1 + a, col - 1 + b] != WALL else 0.0
     if total <= 0.0:
         own_cell_node(fields, i, kind, geometry, value, volume, momentum)
         return
     scale = fields[VOL, i] / total
-    node = row * n_cols + col
-    volume[node] += scale * w0
-    volume[node + 1] += scale * w1
-    volume[node + n_cols] += scale * w2
-    volume[node + n_cols + 1] += scale * w3
-    momentum[node] += scale * w0 * value
-    momentum[node + 1] += scale * w1 * value
-    momentum[node + n_cols] += scale * w2 * value
-    momentum[node + n_cols + 1] += scale * w3 * value
+    for a in range(3):
+        node = (row - 1 + a) * n_cols + col - 1
+        for b in range(3):
+            share = scale * wy[a] * wx[b] if kind[row - 1 + a, col - 1 + b] != WALL else 0.0
+            volume[node + b] += share
+            momentum[node + b] += share * value
 
 
 @njit(cache=True)
@@ -73,8 +77,8 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum):
     """Add the volume and volume x speed of the particles not removed to node arrays (flat,
     length n_nodes).
 
-    A particle no wider than a cell goes to the four nodes around it; a wider one, in a thin
-    sheet, to the nodes within its kernel footprint (:func:`spread_wide`, after all the
+    A particle no wider than a cell goes to the nine nodes around its own; a wider one, in
+    a thin sheet, to the nodes within its kernel footprint (:func:`spread_wide`, after all the
     narrow ones). Returns the window ``(row_lo, row_hi, col_lo, col_hi)`` of nodes that can
     have been reached (empty, lo > hi, without particles).
     """
@@ -94,7 +98,7 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum):
         y_hi = max(y_hi, fields[Y, i])
         if covers_one_cell(fields, i, geometry):
             speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
-            spread_bilinear(fields, i, kind, geometry, speed, volume, momentum)
+            spread_quadratic(fields, i, kind, geometry, speed, volume, momentum)
         else:
             wide[n_wide] = i
             n_wide += 1
