@@ -97,7 +97,7 @@ def stages(sim):
 
     def forces():
         grid, cell_start = shared["cells"]
-        ev.pair_forces(f, s.by_cell, st, n, cell_start, grid, s.reverse_start, s.reverse)
+        ev.pair_forces(f, s.by_cell, st, n, cell_start, grid, s.reverse_start, s.reverse, 0.0)
 
     return [
         ("kick and drift", lambda: eng.kick_and_drift(f, st, n, 0.0, sim.physics,

@@ -55,7 +55,7 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
                                      (0.5, 0.3), 0.25)
                 acc += g[0] + g[3]
             else:
-                px, py, s = own_forces_run((x[a:b], y[a:b], a_row[a:b], a_row[a:b],
+                px, py, s, _, _, _, _ = own_forces_run((x[a:b], y[a:b], a_row[a:b], a_row[a:b],
                                             a_row[a:b], b_row[a:b], a_row[a:b], a_row[a:b]),
                                            (b_row[a:b], b_row[a:b], a_row[a:b]), fields, 0,
                                            0.25)

@@ -42,7 +42,11 @@ GENERATION = 32
 VX_STAGE, VY_STAGE, AX_STRESS, AY_STRESS = 33, 34, 35, 36
 """Scratch rows of the in-plane stress's sub-steps (:mod:`~landlab_sphflow.sph.viscous`):
 the velocity of the stage before last and the stress divergence."""
-N_FIELDS = 37
+FXX, FXY, FYX, FYY = 37, 38, 39, 40
+"""Rows of each particle's deformation gradient F since it was seeded, split or merged,
+scaled to a unit determinant: the shape its column has taken (the area is V / h), whose
+longest axis a split divides (see :mod:`~landlab_sphflow.sph.splitting`)."""
+N_FIELDS = 41
 
 (CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CPF, CH, CSXX, CSXY,
  CSYY, CCHANGES) = range(16)
@@ -124,6 +128,8 @@ class ParticleState:
         self.fields[ELL, :n] = smoothing_length
         self.fields[HWREL, :n] = saturation
         self.fields[PID, :n] = np.arange(n)
+        self.fields[FXX, :n] = 1.0
+        self.fields[FYY, :n] = 1.0
         self._merged = []  # ids of merged particles whose columns were dropped
 
     @property

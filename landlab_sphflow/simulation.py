@@ -48,10 +48,12 @@ SMOOTHING_EXPONENT = 0.5
 """ell ~ (V/h)**exponent: the smoothing length follows the spacing sqrt(V/h) of the
 particles, so a particle keeps its number of neighbours as the flow thins or thickens
 (where it thins, particles may also split, :mod:`~landlab_sphflow.sph.splitting`)."""
-SPLIT_AREA = 2.0
-"""A flowing particle splits once its column covers this many seeding cells."""
-SPLIT_GENERATIONS = 3
-"""Times a particle's line may split: a seeded particle ends as at most 4**3 = 64."""
+SPLIT_AREA = 1.5
+"""A flowing particle splits in two once the square of its column's longest side exceeds
+this many seeding cells (a column stretched one way splits at 1.5 times its seeded length
+into two of 0.75, so its particles stay within a factor 1.5 of square)."""
+SPLIT_GENERATIONS = 6
+"""Times a particle's line may split in two: a seeded particle ends as at most 2**6 = 64."""
 MERGE_AREA = 0.4
 """A particle merges with its neighbours once its column covers less than this many seeding
 cells (:mod:`~landlab_sphflow.sph.merging`)."""

@@ -20,6 +20,8 @@ from landlab_sphflow.particles import (
     ELL,
     ENERGY,
     FLOWING,
+    FXX,
+    FYY,
     N_FIELDS,
     PAIR_WORK,
     PID,
@@ -157,7 +159,7 @@ def test_no_merging_when_turned_off():
 
 def test_only_merged_particles_split_back_with_splitting_off():
     """With ``law[SPLIT_VOLUME]`` (splitting off), of two flowing particles stretched past
-    the split area only the one holding a merged volume splits, into four."""
+    the split area only the one holding a merged volume splits, into two."""
     kind = np.full((12, 12), ACTIVE, dtype=np.int8)
     kind[0, :] = kind[-1, :] = kind[:, 0] = kind[:, -1] = WALL
     terrain = Terrain(np.zeros((12, 12)), kind, 0.0, 0.0, 1.0, 1.0)
@@ -170,6 +172,7 @@ def test_only_merged_particles_split_back_with_splitting_off():
     fields[VOL, :2] = 2.0 * seeded, seeded  # columns of 20 and 10 seeding cells
     fields[VX, :2] = 1.0
     fields[ELL, :2] = 0.65
+    fields[FXX, :2] = fields[FYY, :2] = 1.0  # square columns
     law = np.zeros(12)
     law[AREA] = 0.25
     law[SPLIT_AREA] = 2.0
@@ -181,10 +184,10 @@ def test_only_merged_particles_split_back_with_splitting_off():
     physics[HEAD] = 1e3
     n, next_id = split_particles(fields, status, 2, terrain.kind, terrain.surfaces,
                                  terrain.geometry, law, physics, 2)
-    assert (n, next_id) == (5, 5)
-    np.testing.assert_array_equal(fields[VOL, :5], [0.125, 0.25, 0.125, 0.125, 0.125])
-    assert fields[VOL, :5].sum() == pytest.approx(3.0 * seeded, rel=1e-15)
-    np.testing.assert_array_equal(fields[VX, :5], 1.0)
+    assert (n, next_id) == (3, 3)
+    np.testing.assert_array_equal(fields[VOL, :3], [0.25, 0.25, 0.25])
+    assert fields[VOL, :3].sum() == pytest.approx(3.0 * seeded, rel=1e-15)
+    np.testing.assert_array_equal(fields[VX, :3], 1.0)
 
 
 def funnel(merge_area=0.4):

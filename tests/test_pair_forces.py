@@ -9,6 +9,10 @@ from landlab_sphflow.particles import (
     AY,
     CS,
     ELL,
+    FXX,
+    FXY,
+    FYX,
+    FYY,
     PF,
     SIGNAL,
     VOL,
@@ -65,7 +69,9 @@ def brute_force(f, n):
     return ax, ay, signal
 
 
-def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
+def random_forces_case(dt):
+    """500 random particles, some wide (one-sided pairs), random velocities and flow rows:
+    the pair pass run over a step ``dt``. Returns the fields and n."""
     rng = np.random.default_rng(3)
     n = 500
     x = rng.uniform(0.0, 40.0, n)
@@ -87,7 +93,12 @@ def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
     copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
     f[AX, :n] = 0.0
     f[AY, :n] = 0.0
-    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse)
+    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse, dt)
+    return f, n
+
+
+def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
+    f, n = random_forces_case(0.0)
     ax, ay, signal = brute_force(f, n)
     scale = np.abs(np.concatenate([ax, ay])).max()
     np.testing.assert_allclose(f[AX, :n], ax, rtol=1e-10, atol=1e-12 * scale)
@@ -95,3 +106,25 @@ def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
     # the largest signal speed is kept rounded up to a whole tick (an integer maximum)
     assert np.all(f[SIGNAL, :n] >= signal * (1.0 - 1e-12)), "signal speed below the exact one"
     assert np.all(f[SIGNAL, :n] <= signal * (1.0 + 1e-12) + SIGNAL_TICK), "more than a tick up"
+
+
+def test_the_deformation_gradient_follows_the_velocity_gradient():
+    """Over a step dt from F = I the pass gives F = (I + dt L) / sqrt(det), with L = grad v
+    = (1/h_I) sum_J V_J (v_J - v_I) (x) grad W_IJ summed over all pairs (1e-10)."""
+    dt = 1e-3
+    f, n = random_forces_case(dt)
+    x, y, vx, vy = f[X, :n], f[Y, :n], f[VX, :n], f[VY, :n]
+    ell, h, vol = f[ELL, :n], f[H, :n], f[VOL, :n]
+    for i in range(0, n, 7):
+        dx = x[i] - x
+        dy = y[i] - y
+        r = np.hypot(dx, dy)
+        pair = (r < SUPPORT * np.maximum(ell[i], ell)) & (np.arange(n) != i)
+        g = (0.5 * (gradient_factor(r, ell[i]) + gradient_factor(r, ell)) * vol)[pair]
+        du, dv = (vx - vx[i])[pair], (vy - vy[i])[pair]
+        gradient = np.array([[np.sum(du * g * dx[pair]), np.sum(du * g * dy[pair])],
+                             [np.sum(dv * g * dx[pair]), np.sum(dv * g * dy[pair])]]) / h[i]
+        expected = np.eye(2) + dt * gradient
+        expected /= math.sqrt(np.linalg.det(expected))
+        got = np.array([[f[FXX, i], f[FXY, i]], [f[FYX, i], f[FYY, i]]])
+        np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-10)

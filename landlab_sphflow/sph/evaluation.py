@@ -29,6 +29,10 @@ from ..particles import (
     CX,
     CY,
     ELL,
+    FXX,
+    FXY,
+    FYX,
+    FYY,
     GN,
     HWREL,
     P1,
@@ -133,8 +137,9 @@ def reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surface
 
 @njit(cache=True, inline="always")
 def pair_acceleration(offset, dv, side_i, side_j, v_j):
-    """Acceleration of I from its pair with J (pressure, artificial viscosity) and their
-    signal speed. ``offset`` = (x_IJ, y_IJ, r**2), ``dv`` = v_IJ; ``side_i``, ``side_j`` =
+    """Acceleration of I from its pair with J (pressure, artificial viscosity), their
+    signal speed and the gradient factor g of the pair's kernel (grad W_IJ = g x_IJ).
+    ``offset`` = (x_IJ, y_IJ, r**2), ``dv`` = v_IJ; ``side_i``, ``side_j`` =
     (1/support, gradient factor, ell, c, p/h**2, h) of each particle (the kernel constants:
     :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``v_j`` = V_J. Branch-free."""
     dx, dy, r2 = offset
@@ -155,7 +160,7 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
     along_gradient = (pressure_pair(p_i, p_j, v_j)
                       + artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), r * inv_both, v_j))
     return (along_gradient * g * dx, along_gradient * g * dy,
-            signal_speed(c_i, c_j, vr, denominator * inv_both))
+            signal_speed(c_i, c_j, vr, denominator * inv_both), g)
 
 
 @njit(cache=True, inline="always")
@@ -169,9 +174,10 @@ def particle_side(fields, i):
 
 @njit(cache=True, inline="always")
 def own_forces_run(run, lengths, fields, i, reach2):
-    """Pair accelerations of particle i and its largest signal speed (in ticks, see
-    :func:`~landlab_sphflow.sph.simd.signal_ticks`) over one run of cell-ordered candidates
-    within its support (branch-free, so in SIMD lanes). ``run`` = their (x, y, v_x, v_y,
+    """Pair accelerations of particle i, its largest signal speed (in ticks, see
+    :func:`~landlab_sphflow.sph.simd.signal_ticks`) and its sum of V_J (v_I - v_J) (x)
+    (x_IJ g) (see :func:`deform`) over one run of cell-ordered candidates within its
+    support (branch-free, so in SIMD lanes). ``run`` = their (x, y, v_x, v_y,
     c, p/h**2, h, V), ``lengths`` = their (ell, 1/support, gradient factor).
 
     ``lengths`` None: every candidate of the run shares the smoothing length of I (see
@@ -190,25 +196,68 @@ def own_forces_run(run, lengths, fields, i, reach2):
     ax = 0.0
     ay = 0.0
     signal = 0
+    gxx = 0.0
+    gxy = 0.0
+    gyx = 0.0
+    gyy = 0.0
     for k in range(len(x)):
         if lengths is None:
             side_k = (inv_support_i, gradient_norm_i, ell_i, c[k], p[k], h[k])
         else:
             side_k = (lengths[1][k], lengths[2][k], lengths[0][k], c[k], p[k], h[k])
         offset = separation(x_i, y_i, x[k], y[k])
-        px, py, pair_signal = pair_acceleration(offset, (vx_i - vx[k], vy_i - vy[k]), side_i,
-                                                side_k, vol[k])
+        dvx = vx_i - vx[k]
+        dvy = vy_i - vy[k]
+        px, py, pair_signal, g = pair_acceleration(offset, (dvx, dvy), side_i, side_k, vol[k])
         inside = 1.0 if offset[2] < reach2 else 0.0  # a factor: a select would need nsz
         ax += inside * px
         ay += inside * py
         ticks = signal_ticks(inside * pair_signal)
         signal = ticks if ticks > signal else signal
-    return ax, ay, signal
+        weight = inside * vol[k] * g
+        gxx += weight * dvx * offset[0]
+        gxy += weight * dvx * offset[1]
+        gyx += weight * dvy * offset[0]
+        gyy += weight * dvy * offset[1]
+    return ax, ay, signal, gxx, gxy, gyx, gyy
+
+
+MAX_ASPECT = 1.0e4
+"""A deformation gradient whose column would be longer than this many times its width is
+reset to a square one (a column that may split no more, sheared on and on)."""
+
+
+@njit(cache=True, inline="always")
+def deform(fields, i, dt_gradient):
+    """F_I <- (I + dt L_I) F_I, rescaled to a unit determinant, with ``dt_gradient`` = dt L
+    (row-major) and L_I = grad v_I = (1/h_I) sum_J V_J (v_J - v_I) (x) grad W_IJ, the SPH
+    velocity gradient of the pair sums. Tracks the shape of the particle's column; its
+    area is V / h. Reset to I where it degenerates or grows past ``MAX_ASPECT``."""
+    lxx, lxy, lyx, lyy = dt_gradient
+    fxx, fxy, fyx, fyy = fields[FXX, i], fields[FXY, i], fields[FYX, i], fields[FYY, i]
+    nxx = fxx + lxx * fxx + lxy * fyx
+    nxy = fxy + lxx * fxy + lxy * fyy
+    nyx = fyx + lyx * fxx + lyy * fyx
+    nyy = fyy + lyx * fxy + lyy * fyy
+    det = nxx * nyy - nxy * nyx
+    scale = 1.0 / math.sqrt(det) if det > 0.0 else 0.0
+    nxx *= scale
+    nxy *= scale
+    nyx *= scale
+    nyy *= scale
+    squares = nxx * nxx + nxy * nxy + nyx * nyx + nyy * nyy  # lambda1^2 + lambda2^2
+    if not (det > 0.0 and squares < MAX_ASPECT):
+        nxx, nxy, nyx, nyy = 1.0, 0.0, 0.0, 1.0
+    fields[FXX, i] = nxx
+    fields[FXY, i] = nxy
+    fields[FYX, i] = nyx
+    fields[FYY, i] = nyy
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
-def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse):
-    """Add the pair terms (pressure, artificial viscosity) to the accelerations.
+def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, dt):
+    """Add the pair terms (pressure, artificial viscosity) to the accelerations, and
+    advance the deformation gradients over the step ``dt`` just taken (none at 0).
 
     Partners: the own support, row by row of cells over the cell-ordered copy, then the
     reverse list (see :mod:`~landlab_sphflow.sph.neighbours`). Also records each
@@ -226,6 +275,10 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
         ax = 0.0
         ay = 0.0
         signal = 0
+        sxx = 0.0
+        sxy = 0.0
+        syx = 0.0
+        syy = 0.0
         reach = SUPPORT * fields[ELL, i]
         row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i], reach,
                                                        grid)
@@ -238,26 +291,40 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             run = (cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], ccs[lo:hi], cpf[lo:hi],
                    ch[lo:hi], cvol[lo:hi])
             if shares_smoothing_length(cell, changes, a, b, fields[ELL, i]):
-                px, py, run_signal = own_forces_run(run, None, fields, i, reach * reach)
+                px, py, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
+                    run, None, fields, i, reach * reach)
             else:
-                px, py, run_signal = own_forces_run(
+                px, py, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
                     run, (cell[lo:hi], cinvs[lo:hi], cgnorm[lo:hi]), fields, i, reach * reach)
             ax += px
             ay += py
             signal = max(signal, run_signal)
+            sxx += rxx
+            sxy += rxy
+            syx += ryx
+            syy += ryy
         side_i = particle_side(fields, i)
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
-            px, py, pair_signal = pair_acceleration(
-                separation(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j]),
-                (fields[VX, i] - fields[VX, j], fields[VY, i] - fields[VY, j]), side_i,
-                particle_side(fields, j), fields[VOL, j])
+            offset = separation(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j])
+            dvx = fields[VX, i] - fields[VX, j]
+            dvy = fields[VY, i] - fields[VY, j]
+            px, py, pair_signal, g = pair_acceleration(offset, (dvx, dvy), side_i,
+                                                       particle_side(fields, j), fields[VOL, j])
             ax += px
             ay += py
             signal = max(signal, signal_ticks(pair_signal))
+            weight = fields[VOL, j] * g
+            sxx += weight * dvx * offset[0]
+            sxy += weight * dvx * offset[1]
+            syx += weight * dvy * offset[0]
+            syy += weight * dvy * offset[1]
         fields[AX, i] += ax
         fields[AY, i] += ay
         fields[SIGNAL, i] = signal * SIGNAL_TICK
+        if dt > 0.0:
+            inv_h = -dt / fields[H, i]  # dt L = -(dt / h_I) times the sums
+            deform(fields, i, (inv_h * sxx, inv_h * sxy, inv_h * syx, inv_h * syy))
 
 
 @njit(cache=True)
@@ -335,7 +402,7 @@ def evaluate_rates(particles, n, lists, terrain, parameters, stress_dt):
     copy_rows_by_cell(fields, particles.order, cell_start[-1], particles.by_cell, FLOW_ROWS,
                       FLOW_ROWS_BY_CELL)
     pair_forces(fields, particles.by_cell, status, n, cell_start, grid, lists.reverse_start,
-                lists.reverse)
+                lists.reverse, stress_dt)
     stress_update(particles, n, n_total, cells, lists, parameters.stress, physics[RHO],
                   stress_dt)
     return lists

@@ -37,6 +37,10 @@ from ..particles import (
     AY,
     CS,
     ENERGY,
+    FXX,
+    FXY,
+    FYX,
+    FYY,
     GENERATION,
     GN,
     N_FIELDS,
@@ -125,8 +129,9 @@ def absorb(fields, i, j):
     """Column i takes column j: every field becomes the volume-weighted mean of the two,
     except the volume (the sum), the id (i's), the split generation (a merge undoes a
     split: the smaller less one, at least 0), the signal and sound speeds (the larger: the
-    time step sees the faster) and the accelerations, averaged without the slope gravity
-    (:func:`settle` adds the new position's)."""
+    time step sees the faster), the accelerations, averaged without the slope gravity
+    (:func:`settle` adds the new position's), and the deformation gradient: the merged
+    column is a new one, square (F = I)."""
     vi = fields[VOL, i]
     vj = fields[VOL, j]
     total = vi + vj
@@ -147,6 +152,10 @@ def absorb(fields, i, j):
     fields[GENERATION, i] = generation
     fields[SIGNAL, i] = signal
     fields[CS, i] = sound
+    fields[FXX, i] = 1.0
+    fields[FXY, i] = 0.0
+    fields[FYX, i] = 0.0
+    fields[FYY, i] = 1.0
 
 
 @njit(cache=True)

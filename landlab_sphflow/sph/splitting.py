@@ -3,22 +3,28 @@
 A particle's column covers the horizontal area A_I = V_I / h_I. Where the flow thins, A_I
 grows, and with it the smoothing length (ell ~ sqrt(A), see
 :func:`~landlab_sphflow.sph.integrator.smoothing_length`): a dam-break tip would be
-resolved by ever wider particles. Once A_I exceeds ``law[SPLIT_AREA]`` seeding cells a
-flowing particle splits into daughters on a square of side sqrt(A_I) / 2 centred on it,
-one side along the surface's contour and one down its fall line (Vacondio, Rogers,
-Stansby and Mignosa 2013, SPH shallow water with particle splitting, with a fixed
-refinement pattern): four daughters, or the two along the contour where one of the
-others would land in a wall cell, off the grid, or gain too much (below), or none. Each
-daughter takes an equal share of the volume (exact: a division by 2 or 4) and the
-parent's velocity and intensive state, so volume and horizontal momentum are conserved
-exactly and the centre of mass to rounding. Its energy budget keeps the parent's kinetic
-energy at its own surface elevation and gradient, so no speed changes: a daughter placed
-higher up the slope gains the rise g dZ, its partner lower down loses as much, and a split
-is made only if no daughter ends with more specific energy than g times the top of the
-released mass (``physics[HEAD]``), so the free-fall bound from the release top holds. A
-particle's line splits at most ``law[SPLIT_GENERATIONS]`` times, and a run holds at most
-``law[MAX_PARTICLES]`` particles: when more want to split than fit, the most stretched go
-first.
+resolved by ever wider particles. A flow seldom thins evenly: a rarefaction stretches its
+columns along the flow only, and a column twice as long as wide has a kernel that spans
+four particles across but two along. Each particle therefore carries the shape of its
+column, its deformation gradient F since it was seeded, split or merged (advanced by the
+SPH velocity gradient every step, :func:`~landlab_sphflow.sph.evaluation.deform`). Once
+the square of the column's longest side, lambda^2 A_I (lambda the largest principal
+stretch of F at unit determinant), exceeds ``law[SPLIT_AREA]`` seeding cells, the particle
+splits in two across that side: the daughters sit at the middles of its halves, at +-1/4
+of its length along the axis, each with half the volume and the halved axis in its F
+(after Vacondio, Rogers, Stansby and Mignosa 2013, SPH shallow water with particle
+splitting, with a refinement pattern that follows the stretch). A square column splits
+along the surface's contour, and the next split of its daughters across it. A split is
+skipped where a daughter would land in a wall cell or off the grid, or gain too much
+(below). Each daughter takes the parent's velocity and intensive state, so volume and
+horizontal momentum are conserved exactly and the centre of mass to rounding. Its energy
+budget keeps the parent's kinetic energy at its own surface elevation and gradient, so no
+speed changes: a daughter placed higher up the slope gains the rise g dZ, its partner lower
+down loses as much, and a split is made only if no daughter ends with more specific energy
+than g times the top of the released mass (``physics[HEAD]``), so the free-fall bound from
+the release top holds. A particle's line splits at most ``law[SPLIT_GENERATIONS]`` times,
+and a run holds at most ``law[MAX_PARTICLES]`` particles: when more want to split than
+fit, the most stretched go first.
 
 The pass is serial and runs between steps, so the result does not depend on threads.
 """
@@ -43,6 +49,10 @@ from ..particles import (
     ELL,
     ENERGY,
     FLOWING,
+    FXX,
+    FXY,
+    FYX,
+    FYY,
     GENERATION,
     GN,
     N_FIELDS,
@@ -65,13 +75,37 @@ from .rates import kinetic_energy
 
 
 @njit(cache=True, inline="always")
+def longest_axis(fields, i):
+    """``(e_x, e_y, lambda^2)``: the direction of the longest axis of particle i's column
+    and the square of its stretch, from its unit-determinant deformation gradient F (the
+    largest eigenvalue of F F^T and its eigenvector). A square column (F F^T = I, no axis
+    longer) gives ``(0, 0, 1)``."""
+    fxx, fxy, fyx, fyy = fields[FXX, i], fields[FXY, i], fields[FYX, i], fields[FYY, i]
+    a = fxx * fxx + fxy * fxy
+    b = fxx * fyx + fxy * fyy
+    c = fyx * fyx + fyy * fyy
+    half = 0.5 * (a - c)
+    root = math.sqrt(half * half + b * b)
+    if half >= 0.0:
+        ex, ey = half + root, b
+    else:
+        ex, ey = b, root - half
+    norm = math.hypot(ex, ey)
+    if not norm > 1e-9 * (a + c):
+        return 0.0, 0.0, 1.0
+    return ex / norm, ey / norm, 0.5 * (a + c) + root
+
+
+@njit(cache=True, inline="always")
 def stretch(fields, status, i, law):
-    """A_I / (split area) for a flowing particle that may still split, else 0 (it splits
-    when this exceeds 1)."""
+    """The square of the longest side of a flowing particle's column that may still split
+    over the split area, else 0 (it splits when this exceeds 1). The column covers A_I =
+    V_I / h_I; its longest side is lambda sqrt(A_I) (:func:`longest_axis`)."""
     if (status[i] != FLOWING or fields[GENERATION, i] >= law[SPLIT_GENERATIONS]
             or fields[VOL, i] < law[SPLIT_VOLUME]):
         return 0.0
-    return fields[VOL, i] / (law[SPLIT_AREA] * law[AREA] * fields[H, i])
+    return (longest_axis(fields, i)[2] * fields[VOL, i]
+            / (law[SPLIT_AREA] * law[AREA] * fields[H, i]))
 
 
 @njit(cache=True, inline="always")
@@ -82,28 +116,34 @@ def lands_in_flow(kind, geometry, x, y):
 
 
 @njit(cache=True, inline="always")
-def fits(fields, i, kind, surfaces, geometry, g, head, a, b, across):
-    """True if the daughters at x_I + s ``a`` + t ``b`` (offsets (x, y); s = +-1; t = +-1,
-    or only 0 unless ``across``) all lie in flow cells and none would get more specific
-    energy than ``head`` (:func:`place_daughter` keeps the parent's speed, so one placed
-    higher up gains the rise)."""
-    x = fields[X, i]
-    y = fields[Y, i]
-    ax, ay = a
-    bx, by = b
+def fits(fields, i, kind, surfaces, geometry, g, head, offset):
+    """True if the daughters at x_I +- ``offset`` (x, y) both lie in flow cells and
+    neither would get more specific energy than ``head`` (:func:`place_daughter` keeps
+    the parent's speed, so one placed higher up gains the rise)."""
     budget = head - fields[ENERGY, i]
     for s in (-1.0, 1.0):
-        for t in (-1.0, 1.0):
-            if not across:
-                t = 0.0
-            xd = x + s * ax + t * bx
-            yd = y + s * ay + t * by
-            if not lands_in_flow(kind, geometry, xd, yd):
-                return False
-            rise = sample_terrain(surfaces, geometry, xd, yd)[0] - fields[ZS, i]
-            if rise > 0.0 and g * rise > budget:
-                return False
+        xd = fields[X, i] + s * offset[0]
+        yd = fields[Y, i] + s * offset[1]
+        if not lands_in_flow(kind, geometry, xd, yd):
+            return False
+        rise = sample_terrain(surfaces, geometry, xd, yd)[0] - fields[ZS, i]
+        if rise > 0.0 and g * rise > budget:
+            return False
     return True
+
+
+@njit(cache=True, inline="always")
+def halve_along(fields, d, ex, ey):
+    """Daughter d's deformation gradient: its parent's with the axis (ex, ey) halved,
+    (I - e e^T / 2) F, rescaled to a unit determinant (times sqrt 2)."""
+    scale = math.sqrt(2.0)
+    fxx, fxy, fyx, fyy = fields[FXX, d], fields[FXY, d], fields[FYX, d], fields[FYY, d]
+    along_x = ex * fxx + ey * fyx  # e^T F
+    along_y = ex * fxy + ey * fyy
+    fields[FXX, d] = scale * (fxx - 0.5 * ex * along_x)
+    fields[FXY, d] = scale * (fxy - 0.5 * ex * along_y)
+    fields[FYX, d] = scale * (fyx - 0.5 * ey * along_x)
+    fields[FYY, d] = scale * (fyy - 0.5 * ey * along_y)
 
 
 @njit(cache=True, inline="always")
@@ -148,45 +188,35 @@ def split_particles(fields, status, n, kind, surfaces, geometry, law, physics, n
     g = physics[G]
     head = physics[HEAD]
     for i in candidates:
-        q = 0.25 * math.sqrt(fields[VOL, i] / fields[H, i])
-        slope = math.hypot(fields[ZX, i], fields[ZY, i])
-        if slope > 0.0:  # a along the contour, b down the fall line
-            ax, ay = -q * fields[ZY, i] / slope, q * fields[ZX, i] / slope
-        else:
-            ax, ay = q, 0.0
-        bx, by = ay, -ax
-        if fits(fields, i, kind, surfaces, geometry, g, head, (ax, ay), (bx, by), True):
-            parts = 4
-        elif fits(fields, i, kind, surfaces, geometry, g, head, (ax, ay), (bx, by),
-                  False):
-            parts = 2
-        else:
-            continue
-        if parts - 1 > room:
+        if room < 1:
             break
-        fraction = 1.0 / parts
-        ell_scale = max(math.sqrt(fraction), law[ELL_MIN] / fields[ELL, i])
+        ex, ey, stretch2 = longest_axis(fields, i)
+        if ex == 0.0 and ey == 0.0:  # a square column: along the contour
+            slope = math.hypot(fields[ZX, i], fields[ZY, i])
+            ex, ey = ((-fields[ZY, i] / slope, fields[ZX, i] / slope) if slope > 0.0
+                      else (1.0, 0.0))
+        # the column's longest side, lambda sqrt(A), is cut in two: the daughters sit at
+        # the middles of its halves
+        quarter = 0.25 * math.sqrt(stretch2 * fields[VOL, i] / fields[H, i])
+        offset = (quarter * ex, quarter * ey)
+        if not fits(fields, i, kind, surfaces, geometry, g, head, offset):
+            continue
+        ell_scale = max(math.sqrt(0.5), law[ELL_MIN] / fields[ELL, i])
         fields[GENERATION, i] += 1.0
-        for k in range(parts - 1):
-            d = n + k
-            for r in range(N_FIELDS):
-                fields[r, d] = fields[r, i]
-            status[d] = status[i]
-            fields[PID, d] = next_id
-            next_id += 1
+        d = n
+        for r in range(N_FIELDS):
+            fields[r, d] = fields[r, i]
+        status[d] = status[i]
+        fields[PID, d] = next_id
+        next_id += 1
         x = fields[X, i]
         y = fields[Y, i]
-        # the appended daughters first: they read the parent's state, which the last
+        # the appended daughter first: it reads the parent's state, which the second
         # placement (the parent's own column) overwrites
-        if parts == 4:
-            offsets = ((1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (-1.0, -1.0))
-        else:
-            offsets = ((1.0, 0.0), (-1.0, 0.0), (0.0, 0.0), (0.0, 0.0))
-        for k in range(parts):
-            d = n + k if k < parts - 1 else i
-            s, t = offsets[k]
-            place_daughter(fields, i, d, x + s * ax + t * bx, y + s * ay + t * by, fraction,
+        for k, side in ((d, 1.0), (i, -1.0)):
+            place_daughter(fields, i, k, x + side * offset[0], y + side * offset[1], 0.5,
                            ell_scale, surfaces, geometry, g)
-        n += parts - 1
-        room -= parts - 1
+            halve_along(fields, k, ex, ey)
+        n += 1
+        room -= 1
     return n, next_id
