@@ -48,10 +48,11 @@ SMOOTHING_EXPONENT = 0.5
 """ell ~ (V/h)**exponent: the smoothing length follows the spacing sqrt(V/h) of the
 particles, so a particle keeps its number of neighbours as the flow thins or thickens
 (where it thins, particles may also split, :mod:`~landlab_sphflow.sph.splitting`)."""
-SPLIT_AREA = 1.5
+SPLIT_AREA = 3.0
 """A flowing particle splits in two once the square of its column's longest side exceeds
-this many seeding cells (a column stretched one way splits at 1.5 times its seeded length
-into two of 0.75, so its particles stay within a factor 1.5 of square)."""
+this many seeding cells: a column stretched one way splits at sqrt(3) = 1.73 times its
+seeded length into two of 0.87, one spread evenly into four of 0.75 cells (see
+``docs/physics.md`` for the dam-break fronts against this threshold)."""
 SPLIT_GENERATIONS = 6
 """Times a particle's line may split in two: a seeded particle ends as at most 2**6 = 64."""
 MERGE_AREA = 0.4

@@ -20,12 +20,7 @@ def _known_gap(reason):
     return pytest.mark.xfail(strict=True, reason=reason)
 
 
-@pytest.mark.parametrize("width", [
-    pytest.param(2.0, id="wide", marks=_known_gap(
-        "L1 0.049, front -5.9 %: the thin tip holds half the exact volume")),
-    pytest.param(0.75, id="3-cells", marks=_known_gap(
-        "L1 0.047, front -6.6 %: the thin tip holds half the exact volume")),
-])
+@pytest.mark.parametrize("width", [2.0, 0.75], ids=["wide", "3-cells"])
 def test_ritter_grid_fields(width):
     score = ritter_case(width=width)
     print(score)
@@ -49,24 +44,9 @@ def test_stoker_grid_fields():
     assert abs(score["bore error"]) <= 0.03
 
 
-MANGENEY = [
-    # (h0, width, travel in h0), and the known gap where the engine misses the issue's 5 %
-    (2.0, 2.0, 5.0, "L1 0.051, front -10.1 %"),
-    (2.0, 2.0, 15.0, None),
-    (2.0, 0.75, 5.0, "L1 0.051"),
-    (2.0, 0.75, 15.0, None),
-    (5.0, 2.0, 5.0, None),
-    (5.0, 2.0, 15.0, None),
-    (5.0, 0.75, 5.0, None),
-    (5.0, 0.75, 15.0, None),
-]
-
-
-@pytest.mark.parametrize("h0, width, travel", [
-    pytest.param(h0, width, travel, id=f"h0-{h0:g}-width-{width:g}-travel-{travel:g}h0",
-                 marks=() if gap is None else _known_gap(gap))
-    for h0, width, travel, gap in MANGENEY
-])
+@pytest.mark.parametrize("h0", [2.0, 5.0])
+@pytest.mark.parametrize("width", [2.0, 0.75], ids=["wide", "3-cells"])
+@pytest.mark.parametrize("travel", [5.0, 15.0], ids=["5h0", "15h0"])
 def test_mangeney_grid_fields(h0, width, travel):
     score = mangeney_case(h0=h0, width=width, travel=travel)
     print(score)
@@ -75,7 +55,7 @@ def test_mangeney_grid_fields(h0, width, travel):
     assert abs(score["front error"]) <= 0.05
 
 
-@_known_gap("L1 improves 1.43x, then 1.21x per halving")
+@_known_gap("L1 improves 1.57x, then 1.07x per halving")
 def test_ritter_converges_with_spacing():
     """Each halving of the particle spacing improves L1(h) at least 1.6 times."""
     errors = [ritter_case(spacing_ratio=ratio)["L1"] for ratio in (0.5, 0.25, 0.125)]
