@@ -17,12 +17,16 @@ splitting, with a refinement pattern that follows the stretch). A square column 
 along the surface's contour, and the next split of its daughters across it. A split is
 skipped where a daughter would land in a wall cell or off the grid, or gain too much
 (below). Each daughter takes the parent's velocity and intensive state, so volume and
-horizontal momentum are conserved exactly and the centre of mass to rounding. Its energy
-budget keeps the parent's kinetic energy at its own surface elevation and gradient, so no
-speed changes: a daughter placed higher up the slope gains the rise g dZ, its partner lower
-down loses as much, and a split is made only if no daughter ends with more specific energy
-than g times the top of the released mass (``physics[HEAD]``), so the free-fall bound from
-the release top holds. A particle's line splits at most ``law[SPLIT_GENERATIONS]`` times,
+horizontal momentum are conserved exactly and the centre of mass to rounding. The two
+share the parent's energy budget E: each takes E + g (Z_d - Z_mean), Z_mean the mean of
+their surface elevations, so the pair's total energy is the parent's exactly and both have
+the kinetic energy E - g Z_mean (their speed follows at the next kick, along their own
+surfaces: on a rough DEM, where the two can stand on slopes and heights that differ from
+the parent's, no split gains energy). A split is made only if that kinetic energy is not
+negative and the daughter that gains ends with no more specific energy than g times the
+top of the released mass (``physics[HEAD]``), so the free-fall bound from the release top
+holds. A
+particle's line splits at most ``law[SPLIT_GENERATIONS]`` times,
 and a run holds at most ``law[MAX_PARTICLES]`` particles: when more want to split than
 fit, the most stretched go first.
 
@@ -58,8 +62,6 @@ from ..particles import (
     N_FIELDS,
     PID,
     VOL,
-    VX,
-    VY,
     XOLD,
     YOLD,
     ZS,
@@ -71,7 +73,6 @@ from ..particles import (
 )
 from ..terrain import WALL, sample_terrain
 from .boundaries import node_of
-from .rates import kinetic_energy
 
 
 @njit(cache=True, inline="always")
@@ -96,16 +97,33 @@ def longest_axis(fields, i):
     return ex / norm, ey / norm, 0.5 * (a + c) + root
 
 
+MAX_SPLIT_ASPECT = 4.0
+"""A column's shape counts up to this aspect, its longest side squared over its area: one
+sheared into a longer ribbon is cut as if twice as long as wide (its daughters stay within
+half a side of it)."""
+
+
+@njit(cache=True, inline="always")
+def cut_aspect(fields, i):
+    """``(e_x, e_y, aspect)``: the axis particle i's column is cut across and its aspect,
+    lambda^2 of :func:`longest_axis` up to ``MAX_SPLIT_ASPECT``."""
+    ex, ey, stretch2 = longest_axis(fields, i)
+    return ex, ey, min(stretch2, MAX_SPLIT_ASPECT)
+
+
 @njit(cache=True, inline="always")
 def stretch(fields, status, i, law):
     """The square of the longest side of a flowing particle's column that may still split
     over the split area, else 0 (it splits when this exceeds 1). The column covers A_I =
-    V_I / h_I; its longest side is lambda sqrt(A_I) (:func:`longest_axis`)."""
+    V_I / h_I, its longest side is sqrt(aspect A_I) (:func:`cut_aspect`); a column that
+    covers no more than one seeding cell never splits, however sheared."""
     if (status[i] != FLOWING or fields[GENERATION, i] >= law[SPLIT_GENERATIONS]
             or fields[VOL, i] < law[SPLIT_VOLUME]):
         return 0.0
-    return (longest_axis(fields, i)[2] * fields[VOL, i]
-            / (law[SPLIT_AREA] * law[AREA] * fields[H, i]))
+    cells = fields[VOL, i] / (law[AREA] * fields[H, i])
+    if cells <= 1.0:
+        return 0.0
+    return cut_aspect(fields, i)[2] * cells / law[SPLIT_AREA]
 
 
 @njit(cache=True, inline="always")
@@ -116,20 +134,32 @@ def lands_in_flow(kind, geometry, x, y):
 
 
 @njit(cache=True, inline="always")
-def fits(fields, i, kind, surfaces, geometry, g, head, offset):
-    """True if the daughters at x_I +- ``offset`` (x, y) both lie in flow cells and
-    neither would get more specific energy than ``head`` (:func:`place_daughter` keeps
-    the parent's speed, so one placed higher up gains the rise)."""
-    budget = head - fields[ENERGY, i]
-    for s in (-1.0, 1.0):
+def daughter_elevations(fields, i, kind, surfaces, geometry, offset):
+    """Surface elevations at x_I - ``offset`` and x_I + ``offset`` (x, y), where the
+    daughters would sit; NaN if either lands off the grid or in a wall cell."""
+    z = np.empty(2)
+    for k, s in enumerate((-1.0, 1.0)):
         xd = fields[X, i] + s * offset[0]
         yd = fields[Y, i] + s * offset[1]
         if not lands_in_flow(kind, geometry, xd, yd):
-            return False
-        rise = sample_terrain(surfaces, geometry, xd, yd)[0] - fields[ZS, i]
-        if rise > 0.0 and g * rise > budget:
-            return False
-    return True
+            return np.nan, np.nan
+        z[k] = sample_terrain(surfaces, geometry, xd, yd)[0]
+    return z[0], z[1]
+
+
+@njit(cache=True, inline="always")
+def fits(fields, i, elevations, g, head):
+    """True if the daughters at ``elevations`` both lie in flow cells, their mean
+    elevation leaves them kinetic energy (the pair shares the parent's budget, see
+    :func:`place_daughter`) and the upper one, which gains, gets no more specific energy
+    than ``head``."""
+    z_lo, z_hi = min(elevations), max(elevations)
+    if not z_lo <= z_hi:  # NaN: off the grid or in a wall
+        return False
+    mean = 0.5 * (z_lo + z_hi)
+    budget = fields[ENERGY, i]
+    rise = g * (z_hi - mean)  # what the upper daughter gains
+    return budget - g * mean >= 0.0 and (rise <= 0.0 or budget + rise <= head)
 
 
 @njit(cache=True, inline="always")
@@ -147,13 +177,9 @@ def halve_along(fields, d, ex, ey):
 
 
 @njit(cache=True, inline="always")
-def place_daughter(fields, parent, d, x, y, fraction, ell_scale, surfaces, geometry, g):
+def place_daughter(fields, parent, d, x, y, fraction, ell_scale, surfaces, geometry, budget):
     """Column d becomes a daughter of ``parent`` (whose state it already holds) at (x, y),
-    with ``fraction`` of its volume, keeping its velocity and kinetic energy."""
-    vx = fields[VX, parent]
-    vy = fields[VY, parent]
-    excess = (fields[ENERGY, parent] - g * fields[ZS, parent]
-              - kinetic_energy(vx, vy, fields[ZX, parent], fields[ZY, parent]))
+    with ``fraction`` of its volume, its velocity and the energy budget ``budget``."""
     z, zx, zy, _, _, _ = sample_terrain(surfaces, geometry, x, y)
     fields[X, d] = x
     fields[Y, d] = y
@@ -167,7 +193,7 @@ def place_daughter(fields, parent, d, x, y, fraction, ell_scale, surfaces, geome
     fields[ZS, d] = z
     fields[ZX, d] = zx
     fields[ZY, d] = zy
-    fields[ENERGY, d] = g * z + kinetic_energy(vx, vy, zx, zy) + excess
+    fields[ENERGY, d] = budget
 
 
 @njit(cache=True)
@@ -190,17 +216,19 @@ def split_particles(fields, status, n, kind, surfaces, geometry, law, physics, n
     for i in candidates:
         if room < 1:
             break
-        ex, ey, stretch2 = longest_axis(fields, i)
+        ex, ey, aspect = cut_aspect(fields, i)
         if ex == 0.0 and ey == 0.0:  # a square column: along the contour
             slope = math.hypot(fields[ZX, i], fields[ZY, i])
             ex, ey = ((-fields[ZY, i] / slope, fields[ZX, i] / slope) if slope > 0.0
                       else (1.0, 0.0))
-        # the column's longest side, lambda sqrt(A), is cut in two: the daughters sit at
+        # the column's longest side, sqrt(aspect A), is cut in two: the daughters sit at
         # the middles of its halves
-        quarter = 0.25 * math.sqrt(stretch2 * fields[VOL, i] / fields[H, i])
+        quarter = 0.25 * math.sqrt(aspect * fields[VOL, i] / fields[H, i])
         offset = (quarter * ex, quarter * ey)
-        if not fits(fields, i, kind, surfaces, geometry, g, head, offset):
+        elevations = daughter_elevations(fields, i, kind, surfaces, geometry, offset)
+        if not fits(fields, i, elevations, g, head):
             continue
+        mean = 0.5 * (elevations[0] + elevations[1])
         ell_scale = max(math.sqrt(0.5), law[ELL_MIN] / fields[ELL, i])
         fields[GENERATION, i] += 1.0
         d = n
@@ -213,9 +241,10 @@ def split_particles(fields, status, n, kind, surfaces, geometry, law, physics, n
         y = fields[Y, i]
         # the appended daughter first: it reads the parent's state, which the second
         # placement (the parent's own column) overwrites
-        for k, side in ((d, 1.0), (i, -1.0)):
+        budget = fields[ENERGY, i]
+        for k, side, z in ((d, 1.0, elevations[1]), (i, -1.0, elevations[0])):
             place_daughter(fields, i, k, x + side * offset[0], y + side * offset[1], 0.5,
-                           ell_scale, surfaces, geometry, g)
+                           ell_scale, surfaces, geometry, budget + g * (z - mean))
             halve_along(fields, k, ex, ey)
         n += 1
         room -= 1
