@@ -134,7 +134,8 @@ def test_a_deposit_in_a_channel_changes_the_flow_routing():
     router.run_one_step()
     area_after = grid.at_node["drainage_area"][outlet]
     receivers = grid.at_node["flow__receiver_node"]
-    channel = np.flatnonzero((grid.y_of_node == 24.0) & (grid.x_of_node < 60.0)
+    # the gentle reach and the slope break at its head, where the pit behind the dam lies
+    channel = np.flatnonzero((grid.y_of_node == 24.0) & (grid.x_of_node <= 60.0)
                              & (grid.x_of_node > 0.0))
     pits = channel[receivers[channel] == channel]
     print(f"\nrouting: outlet drainage area {area_before:.0f} -> {area_after:.0f} m2; "
