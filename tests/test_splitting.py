@@ -27,7 +27,8 @@ from landlab_sphflow.particles import (
     X,
     Y,
 )
-from landlab_sphflow.sph.splitting import longest_axis, split_particles
+from landlab_sphflow.sph.deformation import longest_axis
+from landlab_sphflow.sph.splitting import split_particles
 from landlab_sphflow.terrain import ACTIVE, WALL, Terrain
 
 

@@ -29,10 +29,6 @@ from ..particles import (
     CX,
     CY,
     ELL,
-    FXX,
-    FXY,
-    FYX,
-    FYY,
     GN,
     HWREL,
     P1,
@@ -52,6 +48,7 @@ from ..particles import (
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import make_ghosts, sync_ghosts
+from .deformation import deform
 from .depth import depth_and_partners, relist_outgrown, reverse_depth
 from .kernels import SUPPORT, kernel_constants, kernel_w
 from .neighbours import (
@@ -176,9 +173,9 @@ def particle_side(fields, i):
 def own_forces_run(run, lengths, fields, i, reach2):
     """Pair accelerations of particle i, its largest signal speed (in ticks, see
     :func:`~landlab_sphflow.sph.simd.signal_ticks`) and its sum of V_J (v_I - v_J) (x)
-    (x_IJ g) (see :func:`deform`) over one run of cell-ordered candidates within its
-    support (branch-free, so in SIMD lanes). ``run`` = their (x, y, v_x, v_y,
-    c, p/h**2, h, V), ``lengths`` = their (ell, 1/support, gradient factor).
+    (x_IJ g) (see :func:`~landlab_sphflow.sph.deformation.deform`) over one run of
+    cell-ordered candidates within its support (branch-free, so in SIMD lanes). ``run`` =
+    their (x, y, v_x, v_y, c, p/h**2, h, V), ``lengths`` = their (ell, 1/support, gradient factor).
 
     ``lengths`` None: every candidate of the run shares the smoothing length of I (see
     :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`), so each pair's kernel
@@ -220,38 +217,6 @@ def own_forces_run(run, lengths, fields, i, reach2):
         gyx += weight * dvy * offset[0]
         gyy += weight * dvy * offset[1]
     return ax, ay, signal, gxx, gxy, gyx, gyy
-
-
-MAX_ASPECT = 1.0e4
-"""A deformation gradient whose column would be longer than this many times its width is
-reset to a square one (a column that may split no more, sheared on and on)."""
-
-
-@njit(cache=True, inline="always")
-def deform(fields, i, dt_gradient):
-    """F_I <- (I + dt L_I) F_I, rescaled to a unit determinant, with ``dt_gradient`` = dt L
-    (row-major) and L_I = grad v_I = (1/h_I) sum_J V_J (v_J - v_I) (x) grad W_IJ, the SPH
-    velocity gradient of the pair sums. Tracks the shape of the particle's column; its
-    area is V / h. Reset to I where it degenerates or grows past ``MAX_ASPECT``."""
-    lxx, lxy, lyx, lyy = dt_gradient
-    fxx, fxy, fyx, fyy = fields[FXX, i], fields[FXY, i], fields[FYX, i], fields[FYY, i]
-    nxx = fxx + lxx * fxx + lxy * fyx
-    nxy = fxy + lxx * fxy + lxy * fyy
-    nyx = fyx + lyx * fxx + lyy * fyx
-    nyy = fyy + lyx * fxy + lyy * fyy
-    det = nxx * nyy - nxy * nyx
-    scale = 1.0 / math.sqrt(det) if det > 0.0 else 0.0
-    nxx *= scale
-    nxy *= scale
-    nyx *= scale
-    nyy *= scale
-    squares = nxx * nxx + nxy * nxy + nyx * nyx + nyy * nyy  # lambda1^2 + lambda2^2
-    if not (det > 0.0 and squares < MAX_ASPECT):
-        nxx, nxy, nyx, nyy = 1.0, 0.0, 0.0, 1.0
-    fields[FXX, i] = nxx
-    fields[FXY, i] = nxy
-    fields[FYX, i] = nyx
-    fields[FYY, i] = nyy
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)

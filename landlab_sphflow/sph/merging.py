@@ -37,10 +37,6 @@ from ..particles import (
     AY,
     CS,
     ENERGY,
-    FXX,
-    FXY,
-    FYX,
-    FYY,
     GENERATION,
     GN,
     N_FIELDS,
@@ -59,6 +55,7 @@ from ..particles import (
     Y,
 )
 from ..terrain import sample_terrain
+from .deformation import square_shape
 from .neighbours import bin_particles, search_window
 from .rates import kinetic_energy
 from .splitting import lands_in_flow
@@ -152,10 +149,7 @@ def absorb(fields, i, j):
     fields[GENERATION, i] = generation
     fields[SIGNAL, i] = signal
     fields[CS, i] = sound
-    fields[FXX, i] = 1.0
-    fields[FXY, i] = 0.0
-    fields[FYX, i] = 0.0
-    fields[FYY, i] = 1.0
+    square_shape(fields, i)
 
 
 @njit(cache=True)

@@ -7,7 +7,7 @@ resolved by ever wider particles. A flow seldom thins evenly: a rarefaction stre
 columns along the flow only, and a column twice as long as wide has a kernel that spans
 four particles across but two along. Each particle therefore carries the shape of its
 column, its deformation gradient F since it was seeded, split or merged (advanced by the
-SPH velocity gradient every step, :func:`~landlab_sphflow.sph.evaluation.deform`). Once
+SPH velocity gradient every step, :mod:`.deformation`). Once
 the square of the column's longest side, lambda^2 A_I (lambda the largest principal
 stretch of F at unit determinant), exceeds ``law[SPLIT_AREA]`` seeding cells, the particle
 splits in two across that side: the daughters sit at the middles of its halves, at +-1/4
@@ -25,10 +25,9 @@ surfaces: on a rough DEM, where the two can stand on slopes and heights that dif
 the parent's, no split gains energy). A split is made only if that kinetic energy is not
 negative and the daughter that gains ends with no more specific energy than g times the
 top of the released mass (``physics[HEAD]``), so the free-fall bound from the release top
-holds. A
-particle's line splits at most ``law[SPLIT_GENERATIONS]`` times,
-and a run holds at most ``law[MAX_PARTICLES]`` particles: when more want to split than
-fit, the most stretched go first.
+holds. A particle's line splits at most ``law[SPLIT_GENERATIONS]`` times, and a run holds
+at most ``law[MAX_PARTICLES]`` particles: when more want to split than fit, the most
+stretched go first.
 
 The pass is serial and runs between steps, so the result does not depend on threads.
 """
@@ -53,10 +52,6 @@ from ..particles import (
     ELL,
     ENERGY,
     FLOWING,
-    FXX,
-    FXY,
-    FYX,
-    FYY,
     GENERATION,
     GN,
     N_FIELDS,
@@ -73,29 +68,7 @@ from ..particles import (
 )
 from ..terrain import WALL, sample_terrain
 from .boundaries import node_of
-
-
-@njit(cache=True, inline="always")
-def longest_axis(fields, i):
-    """``(e_x, e_y, lambda^2)``: the direction of the longest axis of particle i's column
-    and the square of its stretch, from its unit-determinant deformation gradient F (the
-    largest eigenvalue of F F^T and its eigenvector). A square column (F F^T = I, no axis
-    longer) gives ``(0, 0, 1)``."""
-    fxx, fxy, fyx, fyy = fields[FXX, i], fields[FXY, i], fields[FYX, i], fields[FYY, i]
-    a = fxx * fxx + fxy * fxy
-    b = fxx * fyx + fxy * fyy
-    c = fyx * fyx + fyy * fyy
-    half = 0.5 * (a - c)
-    root = math.sqrt(half * half + b * b)
-    if half >= 0.0:
-        ex, ey = half + root, b
-    else:
-        ex, ey = b, root - half
-    norm = math.hypot(ex, ey)
-    if not norm > 1e-9 * (a + c):
-        return 0.0, 0.0, 1.0
-    return ex / norm, ey / norm, 0.5 * (a + c) + root
-
+from .deformation import halve_along, longest_axis
 
 MAX_SPLIT_ASPECT = 4.0
 """A column's shape counts up to this aspect, its longest side squared over its area: one
@@ -137,14 +110,13 @@ def lands_in_flow(kind, geometry, x, y):
 def daughter_elevations(fields, i, kind, surfaces, geometry, offset):
     """Surface elevations at x_I - ``offset`` and x_I + ``offset`` (x, y), where the
     daughters would sit; NaN if either lands off the grid or in a wall cell."""
-    z = np.empty(2)
-    for k, s in enumerate((-1.0, 1.0)):
-        xd = fields[X, i] + s * offset[0]
-        yd = fields[Y, i] + s * offset[1]
-        if not lands_in_flow(kind, geometry, xd, yd):
-            return np.nan, np.nan
-        z[k] = sample_terrain(surfaces, geometry, xd, yd)[0]
-    return z[0], z[1]
+    x_lo, y_lo = fields[X, i] - offset[0], fields[Y, i] - offset[1]
+    x_hi, y_hi = fields[X, i] + offset[0], fields[Y, i] + offset[1]
+    if not (lands_in_flow(kind, geometry, x_lo, y_lo)
+            and lands_in_flow(kind, geometry, x_hi, y_hi)):
+        return np.nan, np.nan
+    return (sample_terrain(surfaces, geometry, x_lo, y_lo)[0],
+            sample_terrain(surfaces, geometry, x_hi, y_hi)[0])
 
 
 @njit(cache=True, inline="always")
@@ -160,20 +132,6 @@ def fits(fields, i, elevations, g, head):
     budget = fields[ENERGY, i]
     rise = g * (z_hi - mean)  # what the upper daughter gains
     return budget - g * mean >= 0.0 and (rise <= 0.0 or budget + rise <= head)
-
-
-@njit(cache=True, inline="always")
-def halve_along(fields, d, ex, ey):
-    """Daughter d's deformation gradient: its parent's with the axis (ex, ey) halved,
-    (I - e e^T / 2) F, rescaled to a unit determinant (times sqrt 2)."""
-    scale = math.sqrt(2.0)
-    fxx, fxy, fyx, fyy = fields[FXX, d], fields[FXY, d], fields[FYX, d], fields[FYY, d]
-    along_x = ex * fxx + ey * fyx  # e^T F
-    along_y = ex * fxy + ey * fyy
-    fields[FXX, d] = scale * (fxx - 0.5 * ex * along_x)
-    fields[FXY, d] = scale * (fxy - 0.5 * ex * along_y)
-    fields[FYX, d] = scale * (fyx - 0.5 * ey * along_x)
-    fields[FYY, d] = scale * (fyy - 0.5 * ey * along_y)
 
 
 @njit(cache=True, inline="always")
