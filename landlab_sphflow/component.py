@@ -58,7 +58,9 @@ class SPHRunout(Component):
         Density of the pore fluid (kg/m**3).
     particle_spacing : float, optional
         Spacing of the seeding lattice (m); default half the node spacing, at most twice
-        it. The smoothing length starts at 1.3 times this and grows where the flow thins.
+        it. The smoothing length starts at 1.3 times this (more at finer spacings, whose
+        kernels take more neighbours so that the results converge:
+        :func:`~landlab_sphflow.sph.kernels.smoothing_ratio`) and grows where the flow thins.
         A spacing that would seed more particles than the memory available holds is
         refused before anything is allocated.
     max_duration : float, optional

@@ -18,6 +18,7 @@ from .coupling import (
 from .particles import GHOST_FACTOR, N_CELL_ROWS, N_FIELDS
 from .rheology import Frictional
 from .seeding import lattice_size, seed_lattice
+from .sph.kernels import SMOOTHING_RATIO, smoothing_ratio
 from .terrain import ACTIVE, OPEN, WALL
 
 NODATA = -9999.0
@@ -29,9 +30,16 @@ lattice holds one particle per cell whatever the spacing, so a wider one only wi
 kernel (1.3 particle spacings) over more cells and smears the source's depth: at twice the
 node spacing a support spans over five cells."""
 BYTES_PER_PARTICLE = (N_FIELDS + N_CELL_ROWS) * 8 + 256
-"""Resident memory of one particle while a run steps, about: its fields and its row of the
-cell-ordered copy (doubles), index rows and pair lists (480 bytes measured with ~20
-neighbours)."""
+"""Resident memory of one particle while a run steps at the default spacing, about: its
+fields and its row of the cell-ordered copy (doubles), index rows and pair lists (480 bytes
+measured with ~20 neighbours; see :func:`bytes_per_particle`)."""
+
+
+def bytes_per_particle(spacing, cell):
+    """:data:`BYTES_PER_PARTICLE` with the pair lists grown with the neighbour count, which
+    spacings below the default raise (:func:`~landlab_sphflow.sph.kernels.smoothing_ratio`)."""
+    neighbours = (smoothing_ratio(spacing, cell) / SMOOTHING_RATIO) ** 2
+    return (N_FIELDS + N_CELL_ROWS) * 8 + int(256 * neighbours)
 MAX_PARTICLES = (2**31 - 1) // GHOST_FACTOR
 """The engine's int32 indices address the particles and their ghosts (four columns each)."""
 
@@ -195,7 +203,8 @@ def read_particle_spacing(grid, particle_spacing):
 def check_particle_count(count, spacing, cell):
     """Refuse a lattice of ``count`` particles that the memory or the engine cannot hold,
     before anything is allocated."""
-    needed = count * BYTES_PER_PARTICLE
+    each = bytes_per_particle(spacing, cell)
+    needed = count * each
     available = available_memory()
     advice = (f"use a coarser particle_spacing (default: half the node spacing, "
               f"{0.5 * cell:g} m)")
@@ -207,7 +216,7 @@ def check_particle_count(count, spacing, cell):
     if available is not None and needed > available:
         raise ValueError(
             f"particle_spacing = {spacing:g} m would seed {count:.3g} particles, about "
-            f"{needed / 1e9:.3g} GB at {BYTES_PER_PARTICLE} bytes each, more than the "
+            f"{needed / 1e9:.3g} GB at {each} bytes each, more than the "
             f"{available / 1e9:.3g} GB of memory available; {advice}"
         )
 

@@ -6,8 +6,6 @@ points that fall in it, so the seeded volume equals the source volume exactly.
 """
 import numpy as np
 
-from .sph.kernels import SMOOTHING_RATIO  # noqa: F401 (the seeding's ratio, kept here by name)
-
 
 def seed_lattice(source_nodes, thickness, x0, y0, dx, dy, n_rows, n_cols, spacing,
                  return_nodes=False):

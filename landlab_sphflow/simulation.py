@@ -24,6 +24,8 @@ from .guards import (
 from .interrupts import check_wall_clock, deferred_signals
 from .layout import (
     DT_FLOOR,
+    DX,
+    DY,
     HEAD,
     SPEED_LIMIT,
     Accumulators,
@@ -34,10 +36,10 @@ from .layout import (
 from .ledger import VolumeBalance
 from .particles import GN, HWREL, P1, REMOVED, RESTING, VOL, ZS, H, ParticleState
 from .rheology import Frictional
-from .seeding import SMOOTHING_RATIO, initial_pore_pressure
+from .seeding import initial_pore_pressure
 from .sph.evaluation import evaluate_rates
 from .sph.integrator import advance, finish_step
-from .sph.kernels import lattice_self_correction
+from .sph.kernels import lattice_self_correction, smoothing_ratio
 from .sph.mapping import window_depth_and_speed
 
 GRAVITY = 9.81
@@ -67,7 +69,6 @@ again, into the room the merges left."""
 STEPS_PER_CALL = 100
 """Steps of one call of the engine: between two, the driver books the chunk, delivers
 signals that came during it and checks the limits and the wall clock."""
-SELF_DEPTH_CORRECTION = lattice_self_correction(SMOOTHING_RATIO)
 """Fraction of its own kernel weight a particle's SPH depth leaves out: the seeding
 lattice then sums to the released thickness exactly."""
 
@@ -117,7 +118,8 @@ class Simulation:
                  erodible_volume=None, merge_area=MERGE_AREA):
         self.terrain = terrain
         self.rheology = rheology
-        ell0 = SMOOTHING_RATIO * spacing
+        ratio = smoothing_ratio(spacing, min(terrain.geometry[DX], terrain.geometry[DY]))
+        ell0 = ratio * spacing
         if saturation is None:
             saturation = getattr(rheology, "hw_rel", 0.0)
         max_particles = max(int(max_particle_growth * len(x)), len(x))
@@ -131,7 +133,7 @@ class Simulation:
         )
         self.law = np.array(  # at layout.ELL0 .. SPLIT_VOLUME
             [ell0, spacing * spacing, SMOOTHING_EXPONENT, ell0, MAX_SMOOTHING_GROWTH * ell0,
-             SELF_DEPTH_CORRECTION, SPLIT_AREA, SPLIT_GENERATIONS, max_particles,
+             lattice_self_correction(ratio), SPLIT_AREA, SPLIT_GENERATIONS, max_particles,
              merge_area, MERGE_GROWTH * mean_volume,
              0.0 if max_particle_growth > 1.0 else SPLIT_BACK * mean_volume]
         )

@@ -5,19 +5,14 @@ default particle spacing (half the node spacing), with particle splitting on
 
 The tolerances are those of the issue that set them: Ritter L1(h) and front at 1 % of the
 reservoir depth within 3 %, Stoker middle depth and bore within 3 %, Mangeney L1(h) and
-front within 5 %, the leading particle within 5 %. Cases the engine does not meet yet are
-marked ``xfail(strict=True)`` with the measured figure: they fail the suite the day they
-pass, so the mark has to go.
+front within 5 %, the leading particle within 5 % (Ritter's; Mangeney's is not met, see
+``docs/physics.md``), and each halving of the spacing 1.6x better in L1(h).
 """
 import pytest
 
 from .dam_break_cases import mangeney_case, ritter_case, stoker_case
 
 pytestmark = pytest.mark.slow
-
-
-def _known_gap(reason):
-    return pytest.mark.xfail(strict=True, reason=reason)
 
 
 @pytest.mark.parametrize("width", [2.0, 0.75], ids=["wide", "3-cells"])
@@ -55,9 +50,9 @@ def test_mangeney_grid_fields(h0, width, travel):
     assert abs(score["front error"]) <= 0.05
 
 
-@_known_gap("L1 improves 1.57x, then 1.07x per halving")
 def test_ritter_converges_with_spacing():
-    """Each halving of the particle spacing improves L1(h) at least 1.6 times."""
+    """Each halving of the particle spacing improves L1(h) at least 1.6 times (the
+    smoothing ratio grows below the default spacing: ``sph.kernels.smoothing_ratio``)."""
     errors = [ritter_case(spacing_ratio=ratio)["L1"] for ratio in (0.5, 0.25, 0.125)]
     print(errors)
     assert errors[0] >= 1.6 * errors[1]

@@ -144,3 +144,25 @@ def test_partner_lists_with_mirror_ghosts_match_brute_force():
     own_weight = np.array([kernel_w(0.0, value) for value in ell[live][real]])
     depth = depth[real] - sim.law[SELF_DEPTH] * vol[live][real] * own_weight
     np.testing.assert_allclose(f[H, columns[real]], depth, rtol=1e-12)
+
+
+@pytest.mark.parametrize("refinement", [1, 2, 4, 8])
+def test_a_seeded_layer_has_its_thickness_at_every_spacing(refinement):
+    """Spacings below the default take a larger smoothing ratio (more neighbours, see
+    ``sph.kernels.smoothing_ratio``) and the self-contribution correction of that ratio:
+    away from the source's edge the SPH depth of a uniform layer is its thickness."""
+    from landlab_sphflow.sph.kernels import smoothing_ratio
+
+    grid = RasterModelGrid((24, 24), xy_spacing=1.0)
+    grid.add_field("topographic__elevation", np.zeros(grid.number_of_nodes), at="node")
+    spacing = 1.0 / refinement
+    sph = SPHRunout(grid, source_mask=grid.status_at_node == grid.BC_NODE_IS_CORE,
+                    source_thickness=2.0, particle_spacing=spacing,
+                    rheology=Frictional(tan_phi=0.3))
+    s = sph._sim.state
+    f, n = s.fields, s.n
+    centre = np.hypot(f[X, :n] - 11.5, f[Y, :n] - 11.5) < 4.0
+    assert centre.sum() > 20
+    np.testing.assert_allclose(f[H, :n][centre], 2.0, rtol=1e-3)
+    np.testing.assert_allclose(f[ELL, :n][centre], smoothing_ratio(spacing, 1.0) * spacing,
+                               rtol=1e-3)

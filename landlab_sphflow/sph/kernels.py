@@ -12,9 +12,41 @@ import numpy as np
 from numba import njit
 
 SMOOTHING_RATIO = 1.3
-"""Initial smoothing length over particle spacing (about 21 neighbours in the support)."""
+"""Initial smoothing length over particle spacing at the default spacing, half the node
+spacing, and coarser (about 21 neighbours in the support); see :func:`smoothing_ratio`."""
+REFINED_NEIGHBOUR_EXPONENT = 1.0 / 3.0
+"""Below the default spacing the smoothing ratio grows as (default / spacing) to this
+power (:func:`smoothing_ratio`)."""
 SUPPORT = 2.0
 _SIGMA = 7.0 / (4.0 * math.pi)
+
+
+def smoothing_ratio(spacing, node_spacing):
+    """Initial smoothing length over particle spacing, ell0 / d, for a particle spacing d on
+    a grid of ``node_spacing``.
+
+    ``SMOOTHING_RATIO`` at the default spacing (half the node spacing) and coarser; finer
+    spacings take more neighbours: the ratio grows as (node_spacing / (2 d))**(1/3), so that
+    ell0 ~ d**(2/3) shrinks while the neighbour count grows as d**(-2/3). SPH with a fixed
+    neighbour count does not converge: the error of the discrete sums over the particles
+    (zeroth order: the lattice's, larger where a flow stretches it one way) keeps its size
+    as the spacing halves, and only the neighbour count reduces it (Zhu, Hernquist and Li
+    2015, ApJ 800, 6). On the Ritter dam break L1(h) falls 1.80x and 1.64x over two
+    halvings below the default, against 1.57x and 1.07x at a fixed ratio 1.3
+    (``python benchmarks/fronts.py convergence``, ``docs/physics.md``).
+
+    Examples
+    --------
+    >>> from landlab_sphflow.sph.kernels import smoothing_ratio
+    >>> smoothing_ratio(0.5, 1.0), smoothing_ratio(2.0, 1.0)
+    (1.3, 1.3)
+    >>> round(smoothing_ratio(0.125, 1.0), 4)
+    2.0636
+    """
+    refinement = 0.5 * node_spacing / spacing
+    if refinement <= 1.0:
+        return SMOOTHING_RATIO
+    return SMOOTHING_RATIO * refinement ** REFINED_NEIGHBOUR_EXPONENT
 
 
 @njit(cache=True, inline="always")
