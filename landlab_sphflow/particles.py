@@ -46,23 +46,17 @@ FXX, FXY, FYX, FYY = 37, 38, 39, 40
 """Rows of each particle's deformation gradient F since it was seeded, split or merged,
 scaled to a unit determinant: the shape its column has taken (the area is V / h), whose
 longest axis a split divides (see :mod:`~landlab_sphflow.sph.splitting`)."""
-QXX, QXY, QYY = 41, 42, 43
-"""Rows of the pressure coefficient times the particle's gradient correction, (p/h**2) L_I,
-which the pair loops use (:mod:`~landlab_sphflow.sph.correction`)."""
-LXX, LXY, LYY = 44, 45, 46
-"""Rows of each particle's gradient correction L_I (symmetric), as the last force pass
-left it (the identity at seeding)."""
-N_FIELDS = 47
+N_FIELDS = 41
 
-(CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CQXX, CH, CSXX, CSXY,
- CSYY, CCHANGES, CQXY, CQYY) = range(18)
+(CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CPF, CH, CSXX, CSXY,
+ CSYY, CCHANGES) = range(16)
 """Rows of ``ParticleState.by_cell``: the fields the pair loops read (and the kernel
 constants of each smoothing length, see :func:`~landlab_sphflow.sph.kernels.kernel_constants`),
 copied in cell order every step, so that a row of cells is one contiguous run of memory
 the loops can walk in SIMD lanes (see :mod:`~landlab_sphflow.sph.neighbours`). Row
 ``CCHANGES`` counts the changes of smoothing length along that order (see
 :func:`~landlab_sphflow.sph.neighbours.count_length_changes`)."""
-N_CELL_ROWS = 18
+N_CELL_ROWS = 16
 
 FLOWING = 0
 RESTING = 1
@@ -136,8 +130,6 @@ class ParticleState:
         self.fields[PID, :n] = np.arange(n)
         self.fields[FXX, :n] = 1.0
         self.fields[FYY, :n] = 1.0
-        self.fields[LXX, :n] = 1.0
-        self.fields[LYY, :n] = 1.0
         self._merged = []  # ids of merged particles whose columns were dropped
 
     @property

@@ -1,6 +1,5 @@
 """The SIMD force pass (own support over the cell order, then the reverse lists) against a
-brute-force sum over all pairs written from the formulas (forms after eq. 50), and the
-first-moment correction of its pressure gradient."""
+brute-force sum over all pairs written from the formulas (forms after eq. 50)."""
 import math
 
 import numpy as np
@@ -14,13 +13,7 @@ from landlab_sphflow.particles import (
     FXY,
     FYX,
     FYY,
-    LXX,
-    LXY,
-    LYY,
     PF,
-    QXX,
-    QXY,
-    QYY,
     SIGNAL,
     VOL,
     VX,
@@ -30,7 +23,6 @@ from landlab_sphflow.particles import (
     X,
     Y,
 )
-from landlab_sphflow.sph.correction import corrected_pressure, first_moment_correction
 from landlab_sphflow.sph.evaluation import (
     FLOW_ROWS,
     FLOW_ROWS_BY_CELL,
@@ -55,8 +47,7 @@ def gradient_factor(r, ell):
 
 def brute_force(f, n):
     x, y, vx, vy = f[X, :n], f[Y, :n], f[VX, :n], f[VY, :n]
-    ell, c, h, vol = f[ELL, :n], f[CS, :n], f[H, :n], f[VOL, :n]
-    qxx, qxy, qyy = f[QXX, :n], f[QXY, :n], f[QYY, :n]
+    ell, c, p, h, vol = f[ELL, :n], f[CS, :n], f[PF, :n], f[H, :n], f[VOL, :n]
     ax = np.zeros(n)
     ay = np.zeros(n)
     signal = np.zeros(n)
@@ -70,11 +61,9 @@ def brute_force(f, n):
         ell_mean = 0.5 * (ell[i] + ell)
         viscosity = (vol * ARTIFICIAL_VISCOSITY * 0.5 * (c[i] + c) * ell_mean
                      * np.minimum(vr, 0.0) / ((r * r + 0.01 * ell_mean**2) * 0.5 * (h[i] + h)))
-        pressure = -vol * g
-        px = pressure * ((qxx[i] + qxx) * dx + (qxy[i] + qxy) * dy)
-        py = pressure * ((qxy[i] + qxy) * dx + (qyy[i] + qyy) * dy)
-        ax[i] = np.sum((px + viscosity * g * dx)[pair])
-        ay[i] = np.sum((py + viscosity * g * dy)[pair])
+        s = (-vol * (p[i] + p) + viscosity) * g
+        ax[i] = np.sum((s * dx)[pair])
+        ay[i] = np.sum((s * dy)[pair])
         speeds = c[i] + c - 3.0 * np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)
         signal[i] = speeds[pair].max()
     return ax, ay, signal
@@ -99,9 +88,7 @@ def random_forces_case(dt):
     f[VX, :n] = rng.normal(0.0, 3.0, n)  # approaching and receding pairs
     f[VY, :n] = rng.normal(0.0, 3.0, n)
     f[CS, :n] = rng.uniform(1.0, 4.0, n)
-    f[QXX, :n] = rng.uniform(1.0, 5.0, n)  # (p/h**2) L: any symmetric matrix
-    f[QXY, :n] = rng.uniform(-0.5, 0.5, n)
-    f[QYY, :n] = rng.uniform(1.0, 5.0, n)
+    f[PF, :n] = rng.uniform(1.0, 5.0, n)
     f[H, :n] = rng.uniform(0.5, 2.0, n)
     copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
     f[AX, :n] = 0.0
@@ -141,75 +128,3 @@ def test_the_deformation_gradient_follows_the_velocity_gradient():
         expected /= math.sqrt(np.linalg.det(expected))
         got = np.array([[f[FXX, i], f[FXY, i]], [f[FYX, i], f[FYY, i]]])
         np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-10)
-
-
-def test_the_gradient_correction_is_the_inverse_first_moment():
-    """The pass leaves L_I = h_I M_I^-1, M_I = sum_J V_J x_JI (x) grad W_IJ over all pairs
-    (or the identity where it would scale by more than the bound), for the next step: on a
-    jittered lattice with some wide particles, its depths from the depth pass."""
-    rng = np.random.default_rng(5)
-    xs, ys = np.meshgrid(np.arange(30.0), np.arange(20.0))
-    x = xs.ravel() + rng.uniform(-0.2, 0.2, xs.size)
-    y = ys.ravel() + rng.uniform(-0.2, 0.2, xs.size)
-    n = len(x)
-    ell = np.where(rng.random(n) < 0.1, 2.0, 1.3)
-    s = ParticleState(x, y, rng.uniform(0.8, 1.2, n), ell)
-    f = s.fields
-    (cell_start, grid), s.pair_lists = find_pairs_and_depth(s.arrays, n, n, s.pair_lists)
-    assert s.reverse_start[n] > 0, "no reverse partner: the reverse part went untested"
-    f[CS, :n] = 1.0
-    copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
-    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse, 0.0)
-    h, vol = f[H, :n], f[VOL, :n]
-    kinds = set()
-    for i in range(n):
-        dx = x[i] - x
-        dy = y[i] - y
-        r = np.hypot(dx, dy)
-        pair = (r < SUPPORT * np.maximum(ell[i], ell)) & (np.arange(n) != i)
-        g = (0.5 * (gradient_factor(r, ell[i]) + gradient_factor(r, ell)) * vol)[pair]
-        sums = (np.sum(g * dx[pair] ** 2), np.sum(g * dx[pair] * dy[pair]),
-                np.sum(g * dy[pair] ** 2))
-        expected = first_moment_correction(*sums, h[i])
-        np.testing.assert_allclose([f[LXX, i], f[LXY, i], f[LYY, i]], expected, rtol=1e-9,
-                                   atol=1e-12)
-        kinds.add(expected == (1.0, 0.0, 1.0))
-    assert kinds == {True, False}, "corrected and plain particles both needed"
-
-
-def test_the_corrected_pressure_gradient_is_exact_on_a_stretched_lattice():
-    """A lattice 1.5 times as long as wide, volumes V_J = A h(x_J) of a linear depth: the
-    plain SPH gradient is off by percents along the stretch, the corrected one (L_I from a
-    first pass) gives -g dh/dx at every interior particle to rounding."""
-    dx, dy, slope, gravity = 0.15, 0.1, 0.05, 9.81
-    xs, ys = np.meshgrid(np.arange(40) * dx, np.arange(40) * dy)
-    x, y = xs.ravel(), ys.ravel()
-    n = len(x)
-    depth = 2.0 + slope * x
-    s = ParticleState(x, y, dx * dy * depth, np.full(n, 1.3 * math.sqrt(dx * dy)))
-    f = s.fields
-    (cell_start, grid), s.pair_lists = find_pairs_and_depth(s.arrays, n, n, s.pair_lists)
-    f[H, :n] = depth  # the depth the volumes stand for (the sum's own error left out)
-    f[PF, :n] = 0.5 * gravity  # p / h**2 on a flat bed
-    f[CS, :n] = 1.0
-
-    def accelerations():
-        for i in range(n):
-            corrected_pressure(f, i)
-        copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
-        f[AX, :n] = 0.0
-        f[AY, :n] = 0.0
-        pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse,
-                    0.0)
-        return f[AX, :n].copy(), f[AY, :n].copy()
-
-    plain, _ = accelerations()  # L = I as seeded; the pass sets L
-    corrected, across = accelerations()
-    reach = 4.0 * f[ELL, 0] + 1e-9  # its partners too: their L sees no edge
-    inside = ((x > x.min() + reach) & (x < x.max() - reach) & (y > y.min() + reach)
-              & (y < y.max() - reach))
-    assert inside.sum() > 50
-    exact = -gravity * slope
-    assert np.abs(plain[inside] / exact - 1.0).min() > 0.01, "plain gradient already exact"
-    np.testing.assert_allclose(corrected[inside], exact, rtol=1e-9)
-    np.testing.assert_allclose(across[inside], 0.0, atol=1e-9 * abs(exact))

@@ -17,7 +17,6 @@ from ..particles import (
     AY,
     ELL,
     ENERGY,
-    QXY,
     REMOVED,
     SXY,
     VOL,
@@ -115,13 +114,12 @@ def _add_ghost(fields, status, source, mirror, slot, i, x, y, flags):
 @njit(cache=True, inline="always")
 def mirror_sign(row, flags):
     """-1 where a mirror reverses the field ``row`` of a ghost, else 1: the velocity
-    component across the wall, the shear terms (stress, pressure correction) across one wall
-    (not at a corner)."""
+    component across the wall, the shear stress across one wall (not at a corner)."""
     if row == VX and flags & MIRROR_X:
         return -1.0
     if row == VY and flags & MIRROR_Y:
         return -1.0
-    if (row == SXY or row == QXY) and (flags == MIRROR_X or flags == MIRROR_Y):
+    if row == SXY and (flags == MIRROR_X or flags == MIRROR_Y):
         return -1.0
     return 1.0
 

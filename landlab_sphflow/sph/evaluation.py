@@ -21,9 +21,7 @@ from ..particles import (
     CGNORM,
     CH,
     CINVS,
-    CQXX,
-    CQXY,
-    CQYY,
+    CPF,
     CS,
     CVOL,
     CVX,
@@ -33,14 +31,8 @@ from ..particles import (
     ELL,
     GN,
     HWREL,
-    LXX,
-    LXY,
-    LYY,
     P1,
     PF,
-    QXX,
-    QXY,
-    QYY,
     REMOVED,
     SIGNAL,
     VOL,
@@ -56,7 +48,6 @@ from ..particles import (
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import make_ghosts, sync_ghosts
-from .correction import corrected_pressure, first_moment_correction
 from .deformation import deform
 from .depth import depth_and_partners, relist_outgrown, reverse_depth
 from .kernels import SUPPORT, kernel_constants, kernel_w
@@ -95,9 +86,9 @@ from .viscous import stress_update
 # fields the pair loops read from the cell-ordered copy, and their rows there
 POSITION_ROWS = np.array([X, Y, VOL, ELL])
 POSITION_ROWS_BY_CELL = np.array([CX, CY, CVOL, CELL])
-FLOW_ROWS = np.array([VX, VY, CS, QXX, QXY, QYY, H])
-FLOW_ROWS_BY_CELL = np.array([CVX, CVY, CCS, CQXX, CQXY, CQYY, CH])
-GHOST_FLOW_ROWS = np.array([H, PF, CS, QXX, QXY, QYY])
+FLOW_ROWS = np.array([VX, VY, CS, PF, H])
+FLOW_ROWS_BY_CELL = np.array([CVX, CVY, CCS, CPF, CH])
+GHOST_FLOW_ROWS = np.array([H, PF, CS])
 """Rows a ghost copies from its source once the depths and terrain terms are known."""
 
 
@@ -139,7 +130,6 @@ def reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surface
                                       reverse_start, reverse)
         fields[H, i] -= self_depth * fields[VOL, i] * kernel_w(0.0, fields[ELL, i])
         terrain_terms(fields, i, surfaces, geometry, physics, rheo_kind)
-        corrected_pressure(fields, i)
 
 
 @njit(cache=True, inline="always")
@@ -147,13 +137,12 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
     """Acceleration of I from its pair with J (pressure, artificial viscosity), their
     signal speed and the gradient factor g of the pair's kernel (grad W_IJ = g x_IJ).
     ``offset`` = (x_IJ, y_IJ, r**2), ``dv`` = v_IJ; ``side_i``, ``side_j`` =
-    (1/support, gradient factor, ell, c, h, q_xx, q_xy, q_yy) of each particle (the kernel
-    constants: :func:`~landlab_sphflow.sph.kernels.kernel_constants`; q = (p/h**2) L, see
-    :mod:`~landlab_sphflow.sph.correction`); ``v_j`` = V_J. Branch-free."""
+    (1/support, gradient factor, ell, c, p/h**2, h) of each particle (the kernel constants:
+    :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``v_j`` = V_J. Branch-free."""
     dx, dy, r2 = offset
     dvx, dvy = dv
-    inv_support_i, gradient_norm_i, ell_i, c_i, h_i, qxx_i, qxy_i, qyy_i = side_i
-    inv_support_j, gradient_norm_j, ell_j, c_j, h_j, qxx_j, qxy_j, qyy_j = side_j
+    inv_support_i, gradient_norm_i, ell_i, c_i, p_i, h_i = side_i
+    inv_support_j, gradient_norm_j, ell_j, c_j, p_j, h_j = side_j
     ell = 0.5 * (ell_i + ell_j)
     # a coincident pair (the self pair) adds exactly nothing (vr = 0, x_IJ = 0), but the
     # products with 1/r below must stay finite: r is floored at a fraction of the kernel
@@ -165,30 +154,28 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
     vr = dvx * dx + dvy * dy
     denominator = viscosity_denominator(r2, ell, 0.5 * (h_i + h_j))
     inv_both = 1.0 / (denominator * r)  # one division for the viscosity and the signal speed
-    px, py = pressure_pair(qxx_i + qxx_j, qxy_i + qxy_j, qyy_i + qyy_j, v_j, g, dx, dy)
-    viscous = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), r * inv_both, v_j) * g
-    return (px + viscous * dx, py + viscous * dy,
+    along_gradient = (pressure_pair(p_i, p_j, v_j)
+                      + artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), r * inv_both, v_j))
+    return (along_gradient * g * dx, along_gradient * g * dy,
             signal_speed(c_i, c_j, vr, denominator * inv_both), g)
 
 
 @njit(cache=True, inline="always")
 def particle_side(fields, i):
-    """(1/support, gradient factor, ell, c, h, q_xx, q_xy, q_yy) of particle i (see
+    """(1/support, gradient factor, ell, c, p/h**2, h) of particle i (see
     :func:`pair_acceleration`)."""
     inv_support, _, gradient_norm = kernel_constants(fields[ELL, i])
-    return (inv_support, gradient_norm, fields[ELL, i], fields[CS, i], fields[H, i],
-            fields[QXX, i], fields[QXY, i], fields[QYY, i])
+    return (inv_support, gradient_norm, fields[ELL, i], fields[CS, i], fields[PF, i],
+            fields[H, i])
 
 
 @njit(cache=True, inline="always")
 def own_forces_run(run, lengths, fields, i, reach2):
     """Pair accelerations of particle i, its largest signal speed (in ticks, see
-    :func:`~landlab_sphflow.sph.simd.signal_ticks`), its sum of V_J (v_I - v_J) (x)
-    (x_IJ g) (see :func:`~landlab_sphflow.sph.deformation.deform`) and of V_J g x_IJ (x) x_IJ
-    (its first moment, :func:`~landlab_sphflow.sph.correction.first_moment_correction`) over
-    one run of cell-ordered candidates within its support (branch-free, so in SIMD lanes).
-    ``run`` = their (x, y, v_x, v_y, c, q_xx, q_xy, q_yy, h, V), ``lengths`` = their (ell,
-    1/support, gradient factor).
+    :func:`~landlab_sphflow.sph.simd.signal_ticks`) and its sum of V_J (v_I - v_J) (x)
+    (x_IJ g) (see :func:`~landlab_sphflow.sph.deformation.deform`) over one run of
+    cell-ordered candidates within its support (branch-free, so in SIMD lanes). ``run`` =
+    their (x, y, v_x, v_y, c, p/h**2, h, V), ``lengths`` = their (ell, 1/support, gradient factor).
 
     ``lengths`` None: every candidate of the run shares the smoothing length of I (see
     :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`), so each pair's kernel
@@ -196,7 +183,7 @@ def own_forces_run(run, lengths, fields, i, reach2):
     (the same values, bit for bit; the branch is pruned at compile time, so this is a
     second loop).
     """
-    x, y, vx, vy, c, qxx, qxy, qyy, h, vol = run
+    x, y, vx, vy, c, p, h, vol = run
     x_i = fields[X, i]
     y_i = fields[Y, i]
     vx_i = fields[VX, i]
@@ -210,16 +197,11 @@ def own_forces_run(run, lengths, fields, i, reach2):
     gxy = 0.0
     gyx = 0.0
     gyy = 0.0
-    mxx = 0.0
-    mxy = 0.0
-    myy = 0.0
     for k in range(len(x)):
         if lengths is None:
-            side_k = (inv_support_i, gradient_norm_i, ell_i, c[k], h[k], qxx[k], qxy[k],
-                      qyy[k])
+            side_k = (inv_support_i, gradient_norm_i, ell_i, c[k], p[k], h[k])
         else:
-            side_k = (lengths[1][k], lengths[2][k], lengths[0][k], c[k], h[k], qxx[k],
-                      qxy[k], qyy[k])
+            side_k = (lengths[1][k], lengths[2][k], lengths[0][k], c[k], p[k], h[k])
         offset = separation(x_i, y_i, x[k], y[k])
         dvx = vx_i - vx[k]
         dvy = vy_i - vy[k]
@@ -234,17 +216,13 @@ def own_forces_run(run, lengths, fields, i, reach2):
         gxy += weight * dvx * offset[1]
         gyx += weight * dvy * offset[0]
         gyy += weight * dvy * offset[1]
-        mxx += weight * offset[0] * offset[0]
-        mxy += weight * offset[0] * offset[1]
-        myy += weight * offset[1] * offset[1]
-    return ax, ay, signal, gxx, gxy, gyx, gyy, mxx, mxy, myy
+    return ax, ay, signal, gxx, gxy, gyx, gyy
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
 def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, dt):
-    """Add the pair terms (pressure, artificial viscosity) to the accelerations, advance
-    the deformation gradients over the step ``dt`` just taken (none at 0) and set each
-    particle's gradient correction for the next step (rows ``LXX`` .. ``LYY``).
+    """Add the pair terms (pressure, artificial viscosity) to the accelerations, and
+    advance the deformation gradients over the step ``dt`` just taken (none at 0).
 
     Partners: the own support, row by row of cells over the cell-ordered copy, then the
     reverse list (see :mod:`~landlab_sphflow.sph.neighbours`). Also records each
@@ -255,8 +233,7 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
     cx, cy, cvx, cvy, cell = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
                               by_cell[CELL])
     cinvs, cgnorm, changes = by_cell[CINVS], by_cell[CGNORM], by_cell[CCHANGES]
-    ccs, ch, cvol = by_cell[CCS], by_cell[CH], by_cell[CVOL]
-    cqxx, cqxy, cqyy = by_cell[CQXX], by_cell[CQXY], by_cell[CQYY]
+    ccs, cpf, ch, cvol = by_cell[CCS], by_cell[CPF], by_cell[CH], by_cell[CVOL]
     for i in prange(n):
         if status[i] == REMOVED:
             continue
@@ -267,9 +244,6 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
         sxy = 0.0
         syx = 0.0
         syy = 0.0
-        mxx = 0.0
-        mxy = 0.0
-        myy = 0.0
         reach = SUPPORT * fields[ELL, i]
         row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i], reach,
                                                        grid)
@@ -279,17 +253,14 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             b = cell_start[first + col_hi + 1]
             lo, hi = whole_blocks(a, b, cell_start[first], cell_start[first + grid_cols],
                                   FORCE_BLOCK)
-            run = (cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], ccs[lo:hi], cqxx[lo:hi],
-                   cqxy[lo:hi], cqyy[lo:hi], ch[lo:hi], cvol[lo:hi])
+            run = (cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], ccs[lo:hi], cpf[lo:hi],
+                   ch[lo:hi], cvol[lo:hi])
             if shares_smoothing_length(cell, changes, a, b, fields[ELL, i]):
-                px, py, run_signal, rxx, rxy, ryx, ryy, qxx, qxy, qyy = own_forces_run(
+                px, py, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
                     run, None, fields, i, reach * reach)
             else:
-                px, py, run_signal, rxx, rxy, ryx, ryy, qxx, qxy, qyy = own_forces_run(
+                px, py, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
                     run, (cell[lo:hi], cinvs[lo:hi], cgnorm[lo:hi]), fields, i, reach * reach)
-            mxx += qxx
-            mxy += qxy
-            myy += qyy
             ax += px
             ay += py
             signal = max(signal, run_signal)
@@ -313,11 +284,6 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             sxy += weight * dvx * offset[1]
             syx += weight * dvy * offset[0]
             syy += weight * dvy * offset[1]
-            mxx += weight * offset[0] * offset[0]
-            mxy += weight * offset[0] * offset[1]
-            myy += weight * offset[1] * offset[1]
-        fields[LXX, i], fields[LXY, i], fields[LYY, i] = first_moment_correction(
-            mxx, mxy, myy, fields[H, i])
         fields[AX, i] += ax
         fields[AY, i] += ay
         fields[SIGNAL, i] = signal * SIGNAL_TICK

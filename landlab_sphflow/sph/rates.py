@@ -90,17 +90,13 @@ def wave_speed(c2, g_n, h):
 
 
 @njit(cache=True, inline="always")
-def pressure_pair(q_xx, q_xy, q_yy, v_j, g, dx, dy):
-    """Pressure-gradient term of the SPH momentum equation (form after eq. 50), corrected.
+def pressure_pair(p_i, p_j, v_j):
+    """Pressure-gradient term of the SPH momentum equation (form after eq. 50).
 
-    Contribution of J to -grad(p)/h at I: -V_J (q_I + q_J) grad W_IJ, with q = (p/h**2) L
-    the pressure coefficient times each particle's first-moment correction (the plain form
-    where L = I; :mod:`~landlab_sphflow.sph.correction`). ``q_xx``, ``q_xy``, ``q_yy`` are the
-    pair's sum q_I + q_J, ``g`` the gradient factor (grad W_IJ = g x_IJ) and (``dx``, ``dy``)
-    = x_IJ. Antisymmetric in I and J.
+    Contribution of J to -grad(p)/h at I: -V_J (p_I/h_I**2 + p_J/h_J**2) grad W_IJ; returns
+    the factor of grad W_IJ (the pair loop adds the terms along it before multiplying).
     """
-    s = -v_j * g
-    return s * (q_xx * dx + q_xy * dy), s * (q_xy * dx + q_yy * dy)
+    return -v_j * (p_i + p_j)
 
 
 @njit(cache=True, inline="always")
