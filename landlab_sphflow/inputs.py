@@ -29,17 +29,21 @@ MAX_SPACING_RATIO = 2.0
 lattice holds one particle per cell whatever the spacing, so a wider one only widens every
 kernel (1.3 particle spacings) over more cells and smears the source's depth: at twice the
 node spacing a support spans over five cells."""
-BYTES_PER_PARTICLE = (N_FIELDS + N_CELL_ROWS) * 8 + 256
+PAIR_LIST_BYTES = 256
+"""Memory of a particle's index rows and pair lists at the default spacing, about (with its
+fields and its row of the cell-ordered copy, 480 bytes measured with ~20 neighbours)."""
+BYTES_PER_PARTICLE = (N_FIELDS + N_CELL_ROWS) * 8 + PAIR_LIST_BYTES
 """Resident memory of one particle while a run steps at the default spacing, about: its
-fields and its row of the cell-ordered copy (doubles), index rows and pair lists (480 bytes
-measured with ~20 neighbours; see :func:`bytes_per_particle`)."""
+fields and its row of the cell-ordered copy (doubles), index rows and pair lists."""
 
 
 def bytes_per_particle(spacing, cell):
     """:data:`BYTES_PER_PARTICLE` with the pair lists grown with the neighbour count, which
     spacings below the default raise (:func:`~landlab_sphflow.sph.kernels.smoothing_ratio`)."""
     neighbours = (smoothing_ratio(spacing, cell) / SMOOTHING_RATIO) ** 2
-    return (N_FIELDS + N_CELL_ROWS) * 8 + int(256 * neighbours)
+    return BYTES_PER_PARTICLE + int(PAIR_LIST_BYTES * (neighbours - 1.0))
+
+
 MAX_PARTICLES = (2**31 - 1) // GHOST_FACTOR
 """The engine's int32 indices address the particles and their ghosts (four columns each)."""
 

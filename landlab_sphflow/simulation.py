@@ -69,8 +69,6 @@ again, into the room the merges left."""
 STEPS_PER_CALL = 100
 """Steps of one call of the engine: between two, the driver books the chunk, delivers
 signals that came during it and checks the limits and the wall clock."""
-"""Fraction of its own kernel weight a particle's SPH depth leaves out: the seeding
-lattice then sums to the released thickness exactly."""
 
 
 class Simulation:
