@@ -64,7 +64,7 @@ def brute_force(f, n):
         s = (-vol * (p[i] + p) + viscosity) * g
         ax[i] = np.sum((s * dx)[pair])
         ay[i] = np.sum((s * dy)[pair])
-        speeds = c[i] + c - 3.0 * np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)
+        speeds = c[i] + c - np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)
         signal[i] = speeds[pair].max()
     return ax, ay, signal
 

@@ -54,7 +54,7 @@ def run(threads, rheology, dt_steps, growth=1.0):
     ids=["frictional-pore-pressure", "bingham", "frictional-splitting"],
 )
 def test_one_and_two_threads_agree_bitwise(rheology, growth):
-    steps = [2.0, 2.0]
+    steps = [2.0, 2.0, 2.0]
     grid1, sph1 = run(1, rheology, steps, growth)
     grid2, sph2 = run(2, rheology, steps, growth)
     if growth > 1.0:  # the splits happened

@@ -106,19 +106,25 @@ def particle_time_step(fields, i, physics, cell):
     """Largest stable step for particle i: CFL on its signal speed, force and drift limits.
 
     CFL: dt <= C ell / (v_sig / 2), v_sig the largest pair signal speed (at rest 2 c, so
-    C ell / c). Force: dt <= sqrt(ell / |a|) / 4. Drift: the particle moves at most
-    ``MAX_CELLS_PER_STEP`` grid cells, so it never skips a cell (walls are one cell thick)
-    and it samples the terrain at every cell it crosses. The Bingham in-plane stress sets
-    no limit: it takes its own stages over the step (:mod:`.viscous`).
+    C ell / c). Force: dt <= sqrt(ell / |a_pair|) / 4, a_pair the particles' forces on
+    each other (pressure, stress, viscosity): the slope gravity, up to several g where a
+    fast flow turns through a gully, is the terrain's and is followed by the drift limit.
+    Drift: the particle moves at most ``MAX_CELLS_PER_STEP`` grid cells, so it never skips
+    a cell (walls are one cell thick) and it samples the terrain at every cell it crosses.
+    The Bingham in-plane stress sets no limit: it takes its own stages over the step
+    (:mod:`.viscous`).
     """
     ell = fields[ELL, i]
     signal = max(fields[SIGNAL, i], 2.0 * fields[CS, i]) + 1e-12
     dt = physics[CFL] * ell / (0.5 * signal)
     speed = magnitude(fields[VX, i], fields[VY, i])
     reach = MAX_CELLS_PER_STEP * cell
+    pair_accel = magnitude(fields[AX, i] + fields[GN, i] * fields[ZX, i],
+                           fields[AY, i] + fields[GN, i] * fields[ZY, i])
+    if pair_accel > 0.0:
+        dt = min(dt, 0.25 * math.sqrt(ell / pair_accel))
     accel = magnitude(fields[AX, i], fields[AY, i])
     if accel > 0.0:
-        dt = min(dt, 0.25 * math.sqrt(ell / accel))
         # the drift uses the kicked speed, at most speed + accel dt / 2: the root of
         # speed dt + accel dt**2 / 2 = reach, written without cancellation (a fast particle
         # with a tiny acceleration would otherwise get dt = 0)

@@ -119,14 +119,17 @@ def artificial_viscosity_pair(vr, ell, c_mean, inv_denominator, v_j):
 
 @njit(cache=True, inline="always")
 def signal_speed(c_i, c_j, vr, inv_r):
-    """Signal speed of a pair, c_I + c_J - 3 min(v_IJ . x_IJ / r, 0) (Monaghan, 1997).
+    """Signal speed of a pair, c_I + c_J - min(v_IJ . x_IJ / r, 0) (after Monaghan, 1997).
 
     The speed at which information travels between two particles: both wave speeds plus
-    three times their approach speed. Sets the CFL step; a flow moving as a whole at any
-    speed keeps the step it has at rest (Lagrangian particles carry no advection limit).
+    their approach speed. Sets the CFL step; a flow moving as a whole at any speed keeps
+    the step it has at rest (Lagrangian particles carry no advection limit). The approach
+    speed counts once, not Monaghan's three times: a bore overruns the water ahead of it
+    at about the speed it comes in with, and the viscosity here is the linear form alone
+    (:func:`artificial_viscosity_pair`), whose stable step the wave speeds set.
     ``inv_r`` is 1/r (finite for coincident particles, whose vr = 0 adds no approach speed).
     """
-    return c_i + c_j - 3.0 * min(vr, 0.0) * inv_r
+    return c_i + c_j - min(vr, 0.0) * inv_r
 
 
 @njit(cache=True, inline="always")
