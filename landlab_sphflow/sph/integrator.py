@@ -80,6 +80,7 @@ from .rates import (
     kinetic_energy,
     pore_pressure_decay,
     slope_normal_depth,
+    without_slope_gravity,
 )
 from .simd import magnitude
 from .splitting import split_particles
@@ -119,8 +120,9 @@ def particle_time_step(fields, i, physics, cell):
     dt = physics[CFL] * ell / (0.5 * signal)
     speed = magnitude(fields[VX, i], fields[VY, i])
     reach = MAX_CELLS_PER_STEP * cell
-    pair_accel = magnitude(fields[AX, i] + fields[GN, i] * fields[ZX, i],
-                           fields[AY, i] + fields[GN, i] * fields[ZY, i])
+    pair_ax, pair_ay = without_slope_gravity(fields[AX, i], fields[AY, i], fields[GN, i],
+                                             fields[ZX, i], fields[ZY, i])
+    pair_accel = magnitude(pair_ax, pair_ay)
     if pair_accel > 0.0:
         dt = min(dt, 0.25 * math.sqrt(ell / pair_accel))
     accel = magnitude(fields[AX, i], fields[AY, i])
@@ -227,8 +229,8 @@ def clamped_kick(fields, i, half_dt, physics, rheo_kind, rheo):
                                (physics[RHO], physics[RHO_W], physics[G])) / speed
     mean_vx = 0.5 * (vx0 + scale * vx)
     mean_vy = 0.5 * (vy0 + scale * vy)
-    pair_ax = fields[AX, i] + fields[GN, i] * zx
-    pair_ay = fields[AY, i] + fields[GN, i] * zy
+    pair_ax, pair_ay = without_slope_gravity(fields[AX, i], fields[AY, i], fields[GN, i],
+                                             zx, zy)
     pair_work = half_dt * kick_power(pair_ax, pair_ay, mean_vx, mean_vy, zx, zy)
     basal_work = kick_power((scale - 1.0) * vx, (scale - 1.0) * vy, mean_vx, mean_vy, zx, zy)
     fields[ENERGY, i] += pair_work + basal_work

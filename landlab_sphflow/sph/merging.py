@@ -57,7 +57,7 @@ from ..particles import (
 from ..terrain import sample_terrain
 from .deformation import square_shape
 from .neighbours import bin_particles, search_window
-from .rates import kinetic_energy
+from .rates import kinetic_energy, without_slope_gravity
 from .splitting import lands_in_flow
 
 MERGE_INTERVAL = 20
@@ -114,13 +114,6 @@ def nearby(fields, status, i, grid, cell_start, order, taken, crowded, reach, fo
     return m
 
 
-@njit(cache=True, inline="always")
-def pair_acceleration(fields, i):
-    """The stored acceleration less the slope gravity: the part a merge averages."""
-    return (fields[AX, i] + fields[GN, i] * fields[ZX, i],
-            fields[AY, i] + fields[GN, i] * fields[ZY, i])
-
-
 @njit(cache=True)
 def absorb(fields, i, j):
     """Column i takes column j: every field becomes the volume-weighted mean of the two,
@@ -134,8 +127,10 @@ def absorb(fields, i, j):
     total = vi + vj
     wi = vi / total
     wj = vj / total
-    pax_i, pay_i = pair_acceleration(fields, i)
-    pax_j, pay_j = pair_acceleration(fields, j)
+    pax_i, pay_i = without_slope_gravity(fields[AX, i], fields[AY, i], fields[GN, i],
+                                         fields[ZX, i], fields[ZY, i])
+    pax_j, pay_j = without_slope_gravity(fields[AX, j], fields[AY, j], fields[GN, j],
+                                         fields[ZX, j], fields[ZY, j])
     pid = fields[PID, i]
     generation = max(min(fields[GENERATION, i], fields[GENERATION, j]) - 1.0, 0.0)
     signal = max(fields[SIGNAL, i], fields[SIGNAL, j])

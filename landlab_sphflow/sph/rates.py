@@ -78,6 +78,13 @@ def slope_gravity(g_n, zx, zy):
 
 
 @njit(cache=True, inline="always")
+def without_slope_gravity(ax, ay, g_n, zx, zy):
+    """A stored acceleration (``ax``, ``ay``) less the slope gravity (:func:`slope_gravity`):
+    the part from the particles' forces on each other (pressure, stresses, viscosity)."""
+    return ax + g_n * zx, ay + g_n * zy
+
+
+@njit(cache=True, inline="always")
 def pressure_coefficient(c2, g_n):
     """p / h**2 per unit density, with p = c**2 g_n h**2 / 2 (the paper's p = b_3 h**2 / 2)."""
     return 0.5 * c2 * g_n
