@@ -55,10 +55,10 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
                                      (0.5, 0.3), 0.25)
                 acc += g[0] + g[3]
             else:
-                px, py, s, _, _, _, _ = own_forces_run((x[a:b], y[a:b], a_row[a:b], a_row[a:b],
-                                            a_row[a:b], b_row[a:b], a_row[a:b], a_row[a:b]),
-                                           (b_row[a:b], b_row[a:b], a_row[a:b]), fields, 0,
-                                           0.25)
+                px, py, _, _, s, _, _, _, _ = own_forces_run(
+                    (x[a:b], y[a:b], a_row[a:b], a_row[a:b], a_row[a:b], b_row[a:b],
+                     a_row[a:b], a_row[a:b]),
+                    (b_row[a:b], b_row[a:b], a_row[a:b]), fields, 0, 0.25)
                 acc += px + s
     return acc
 

@@ -79,22 +79,33 @@ def test_a_clock_that_cannot_advance_stops_the_run():
 
 def test_a_mass_held_at_rest_skips_its_steps():
     """The mass comes to rest by its friction (the kinetic-energy criterion off: it may
-    freeze a mass that would creep on for a while once stepped again)."""
+    freeze a mass that would creep on for a while once stepped again).
+
+    If the particles still moved in the step that froze the mass, one more step checks
+    that the clamp holds them: nothing moves, but the SPH depths are summed again with the
+    smoothing lengths the last step left (and the mapped depth, whose kernel follows them,
+    moves by a fraction of a percent at the edges). From then on the mass is held and
+    nothing changes at all."""
     grid, source = plane()
     sph = SPHRunout(grid, source_mask=source, source_thickness=2.0, particle_spacing=1.0,
                     rheology=Frictional(tan_phi=0.3), stop_kinetic_fraction=0.0)
     sph.run_one_step()
     assert sph.at_rest
     steps, clock, before = sph.n_steps, sph.elapsed_time, sph.particles
-    fields = outputs(grid)
     start = time.perf_counter()
     sph.run_one_step(dt=1e7)
     assert time.perf_counter() - start < 5.0  # without the skip: ~1.4 steps a second
     assert sph.n_steps <= steps + 1  # a step where the event froze the mass, then held
     assert sph.elapsed_time == clock + 1e7
     after = sph.particles
-    for name in ("x", "y", "vx", "vy", "flow_depth"):
+    for name in ("x", "y", "vx", "vy"):
         np.testing.assert_array_equal(after[name].values, before[name].values)
+    fields = outputs(grid)
+    held_steps = sph.n_steps
+    sph.run_one_step(dt=1e7)
+    assert sph.n_steps == held_steps
+    for name in ("x", "y", "vx", "vy", "flow_depth", "smoothing_length"):
+        np.testing.assert_array_equal(sph.particles[name].values, after[name].values)
     for name, values in fields.items():
         np.testing.assert_array_equal(grid.at_node[name], values, err_msg=name)
     assert sph.volume_balance.relative_error < 1e-10

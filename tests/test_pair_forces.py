@@ -18,6 +18,8 @@ from landlab_sphflow.particles import (
     VOL,
     VX,
     VY,
+    ZX,
+    ZY,
     H,
     ParticleState,
     X,
@@ -31,7 +33,7 @@ from landlab_sphflow.sph.evaluation import (
 )
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import copy_rows_by_cell
-from landlab_sphflow.sph.rates import ARTIFICIAL_VISCOSITY
+from landlab_sphflow.sph.rates import ARTIFICIAL_VISCOSITY, QUADRATIC_VISCOSITY
 from landlab_sphflow.sph.simd import SIGNAL_TICK
 
 from .helpers import run_kinds
@@ -48,6 +50,7 @@ def gradient_factor(r, ell):
 def brute_force(f, n):
     x, y, vx, vy = f[X, :n], f[Y, :n], f[VX, :n], f[VY, :n]
     ell, c, p, h, vol = f[ELL, :n], f[CS, :n], f[PF, :n], f[H, :n], f[VOL, :n]
+    zx, zy = f[ZX, :n], f[ZY, :n]
     ax = np.zeros(n)
     ay = np.zeros(n)
     signal = np.zeros(n)
@@ -59,11 +62,20 @@ def brute_force(f, n):
         g = 0.5 * (gradient_factor(r, ell[i]) + gradient_factor(r, ell))
         vr = (vx[i] - vx) * dx + (vy[i] - vy) * dy
         ell_mean = 0.5 * (ell[i] + ell)
-        viscosity = (vol * ARTIFICIAL_VISCOSITY * 0.5 * (c[i] + c) * ell_mean
-                     * np.minimum(vr, 0.0) / ((r * r + 0.01 * ell_mean**2) * 0.5 * (h[i] + h)))
-        s = (-vol * (p[i] + p) + viscosity) * g
-        ax[i] = np.sum((s * dx)[pair])
-        ay[i] = np.sum((s * dy)[pair])
+        h_mean = 0.5 * (h[i] + h)
+        mu = ell_mean * np.minimum(vr, 0.0) / (r * r + 0.01 * ell_mean**2)
+        # -V_J Pi_IJ, Pi_IJ = (-alpha c_IJ mu_IJ + beta mu_IJ**2) / h_IJ (Monaghan, 1992)
+        viscosity = -vol * (-ARTIFICIAL_VISCOSITY * 0.5 * (c[i] + c) * mu
+                            + QUADRATIC_VISCOSITY * mu * mu) / h_mean
+        pressure = -vol * (p[i] + p) * g
+        viscosity = viscosity * g
+        # the viscosity moves a particle held on the surface by M^-1 of it, M = I + grad Z
+        # grad Z^T
+        metric = np.eye(2) + np.outer([zx[i], zy[i]], [zx[i], zy[i]])
+        fx, fy = np.linalg.solve(metric, [np.sum((viscosity * dx)[pair]),
+                                          np.sum((viscosity * dy)[pair])])
+        ax[i] = np.sum((pressure * dx)[pair]) + fx
+        ay[i] = np.sum((pressure * dy)[pair]) + fy
         speeds = c[i] + c - np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)
         signal[i] = speeds[pair].max()
     return ax, ay, signal
@@ -90,6 +102,8 @@ def random_forces_case(dt):
     f[CS, :n] = rng.uniform(1.0, 4.0, n)
     f[PF, :n] = rng.uniform(1.0, 5.0, n)
     f[H, :n] = rng.uniform(0.5, 2.0, n)
+    f[ZX, :n] = rng.normal(0.0, 1.5, n)  # slopes up to ~80 deg under the particles
+    f[ZY, :n] = rng.normal(0.0, 1.5, n)
     copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
     f[AX, :n] = 0.0
     f[AY, :n] = 0.0

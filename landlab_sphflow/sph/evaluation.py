@@ -62,6 +62,7 @@ from .neighbours import (
 )
 from .rates import (
     artificial_viscosity_pair,
+    held_on_surface,
     normal_gravity,
     pore_pressure_limit,
     pressure_coefficient,
@@ -134,11 +135,13 @@ def reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surface
 
 @njit(cache=True, inline="always")
 def pair_acceleration(offset, dv, side_i, side_j, v_j):
-    """Acceleration of I from its pair with J (pressure, artificial viscosity), their
-    signal speed and the gradient factor g of the pair's kernel (grad W_IJ = g x_IJ).
-    ``offset`` = (x_IJ, y_IJ, r**2), ``dv`` = v_IJ; ``side_i``, ``side_j`` =
-    (1/support, gradient factor, ell, c, p/h**2, h) of each particle (the kernel constants:
-    :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``v_j`` = V_J. Branch-free."""
+    """Acceleration of I from its pair with J: the pressure's and the artificial
+    viscosity's (before :func:`~landlab_sphflow.sph.rates.held_on_surface`), their signal
+    speed and the gradient factor g of the pair's kernel (grad W_IJ = g x_IJ). ``offset`` =
+    (x_IJ, y_IJ, r**2), ``dv`` = v_IJ; ``side_i``, ``side_j`` = (1/support, gradient
+    factor, ell, c, p/h**2, h) of each particle (the kernel constants:
+    :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``v_j`` = V_J. Returns
+    ``(pressure_x, pressure_y, viscosity_x, viscosity_y, signal, g)``. Branch-free."""
     dx, dy, r2 = offset
     dvx, dvy = dv
     inv_support_i, gradient_norm_i, ell_i, c_i, p_i, h_i = side_i
@@ -152,11 +155,13 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
     g = symmetric_gradient_factor(r, inv_support_i, gradient_norm_i, inv_support_j,
                                   gradient_norm_j)
     vr = dvx * dx + dvy * dy
-    denominator = viscosity_denominator(r2, ell, 0.5 * (h_i + h_j))
+    h_mean = 0.5 * (h_i + h_j)
+    denominator = viscosity_denominator(r2, ell, h_mean)
     inv_both = 1.0 / (denominator * r)  # one division for the viscosity and the signal speed
-    along_gradient = (pressure_pair(p_i, p_j, v_j)
-                      + artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), r * inv_both, v_j))
-    return (along_gradient * g * dx, along_gradient * g * dy,
+    pressure = pressure_pair(p_i, p_j, v_j) * g
+    viscosity = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), h_mean, r * inv_both,
+                                          v_j) * g
+    return (pressure * dx, pressure * dy, viscosity * dx, viscosity * dy,
             signal_speed(c_i, c_j, vr, denominator * inv_both), g)
 
 
@@ -171,9 +176,9 @@ def particle_side(fields, i):
 
 @njit(cache=True, inline="always")
 def own_forces_run(run, lengths, fields, i, reach2):
-    """Pair accelerations of particle i, its largest signal speed (in ticks, see
-    :func:`~landlab_sphflow.sph.simd.signal_ticks`) and its sum of V_J (v_I - v_J) (x)
-    (x_IJ g) (see :func:`~landlab_sphflow.sph.deformation.deform`) over one run of
+    """Pair accelerations of particle i (pressure, then viscosity), its largest signal speed
+    (in ticks, see :func:`~landlab_sphflow.sph.simd.signal_ticks`) and its sum of V_J (v_I
+    - v_J) (x) (x_IJ g) (see :func:`~landlab_sphflow.sph.deformation.deform`) over one run of
     cell-ordered candidates within its support (branch-free, so in SIMD lanes). ``run`` =
     their (x, y, v_x, v_y, c, p/h**2, h, V), ``lengths`` = their (ell, 1/support, gradient factor).
 
@@ -192,6 +197,8 @@ def own_forces_run(run, lengths, fields, i, reach2):
     inv_support_i, gradient_norm_i, ell_i = side_i[0], side_i[1], side_i[2]
     ax = 0.0
     ay = 0.0
+    bx = 0.0
+    by = 0.0
     signal = 0
     gxx = 0.0
     gxy = 0.0
@@ -205,10 +212,13 @@ def own_forces_run(run, lengths, fields, i, reach2):
         offset = separation(x_i, y_i, x[k], y[k])
         dvx = vx_i - vx[k]
         dvy = vy_i - vy[k]
-        px, py, pair_signal, g = pair_acceleration(offset, (dvx, dvy), side_i, side_k, vol[k])
+        px, py, qx, qy, pair_signal, g = pair_acceleration(offset, (dvx, dvy), side_i,
+                                                           side_k, vol[k])
         inside = 1.0 if offset[2] < reach2 else 0.0  # a factor: a select would need nsz
         ax += inside * px
         ay += inside * py
+        bx += inside * qx
+        by += inside * qy
         ticks = signal_ticks(inside * pair_signal)
         signal = ticks if ticks > signal else signal
         weight = inside * vol[k] * g
@@ -216,13 +226,18 @@ def own_forces_run(run, lengths, fields, i, reach2):
         gxy += weight * dvx * offset[1]
         gyx += weight * dvy * offset[0]
         gyy += weight * dvy * offset[1]
-    return ax, ay, signal, gxx, gxy, gyx, gyy
+    return ax, ay, bx, by, signal, gxx, gxy, gyx, gyy
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
 def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, dt):
     """Add the pair terms (pressure, artificial viscosity) to the accelerations, and
     advance the deformation gradients over the step ``dt`` just taken (none at 0).
+
+    The viscosity is a horizontal force on a particle held on the surface, so it moves the
+    particle by M^-1 of it (:func:`~landlab_sphflow.sph.rates.held_on_surface`) and its
+    work, f . v, is a pair's loss whatever the slopes under the two. The pressure is
+    already scaled by c**2 (:func:`~landlab_sphflow.sph.rates.pressure_coefficient`).
 
     Partners: the own support, row by row of cells over the cell-ordered copy, then the
     reverse list (see :mod:`~landlab_sphflow.sph.neighbours`). Also records each
@@ -239,6 +254,8 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             continue
         ax = 0.0
         ay = 0.0
+        bx = 0.0
+        by = 0.0
         signal = 0
         sxx = 0.0
         sxy = 0.0
@@ -256,13 +273,15 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             run = (cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], ccs[lo:hi], cpf[lo:hi],
                    ch[lo:hi], cvol[lo:hi])
             if shares_smoothing_length(cell, changes, a, b, fields[ELL, i]):
-                px, py, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
+                px, py, qx, qy, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
                     run, None, fields, i, reach * reach)
             else:
-                px, py, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
+                px, py, qx, qy, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
                     run, (cell[lo:hi], cinvs[lo:hi], cgnorm[lo:hi]), fields, i, reach * reach)
             ax += px
             ay += py
+            bx += qx
+            by += qy
             signal = max(signal, run_signal)
             sxx += rxx
             sxy += rxy
@@ -274,18 +293,21 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             offset = separation(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j])
             dvx = fields[VX, i] - fields[VX, j]
             dvy = fields[VY, i] - fields[VY, j]
-            px, py, pair_signal, g = pair_acceleration(offset, (dvx, dvy), side_i,
-                                                       particle_side(fields, j), fields[VOL, j])
+            px, py, qx, qy, pair_signal, g = pair_acceleration(
+                offset, (dvx, dvy), side_i, particle_side(fields, j), fields[VOL, j])
             ax += px
             ay += py
+            bx += qx
+            by += qy
             signal = max(signal, signal_ticks(pair_signal))
             weight = fields[VOL, j] * g
             sxx += weight * dvx * offset[0]
             sxy += weight * dvx * offset[1]
             syx += weight * dvy * offset[0]
             syy += weight * dvy * offset[1]
-        fields[AX, i] += ax
-        fields[AY, i] += ay
+        bx, by = held_on_surface(bx, by, fields[ZX, i], fields[ZY, i])
+        fields[AX, i] += ax + bx
+        fields[AY, i] += ay + by
         fields[SIGNAL, i] = signal * SIGNAL_TICK
         if dt > 0.0:
             inv_h = -dt / fields[H, i]  # dt L = -(dt / h_I) times the sums

@@ -22,7 +22,10 @@ from numba import njit
 from .kernels import kernel_gradient_from, kernel_w_from
 
 ARTIFICIAL_VISCOSITY = 0.5
-"""Monaghan's alpha for the artificial viscosity (dimensionless)."""
+"""Monaghan's alpha for the artificial viscosity, its linear term (dimensionless)."""
+QUADRATIC_VISCOSITY = 2.0 * ARTIFICIAL_VISCOSITY
+"""Monaghan's beta, the quadratic term (dimensionless; his ratio beta = 2 alpha): the term
+that keeps flows meeting at many times the wave speed from passing through each other."""
 
 
 @njit(cache=True, inline="always")
@@ -78,6 +81,17 @@ def slope_gravity(g_n, zx, zy):
 
 
 @njit(cache=True, inline="always")
+def held_on_surface(fx, fy, zx, zy):
+    """Horizontal acceleration M^-1 f that a horizontal force per unit mass f gives a
+    particle held on the basal surface, M = I + grad Z grad Z^T (its kinetic energy is
+    v^T M v / 2): f less its part along grad Z that the surface's reaction takes up,
+    f - grad Z (grad Z . f) / (1 + |grad Z|**2). The work it does is then f . v, whatever
+    the slope."""
+    along = (zx * fx + zy * fy) / (1.0 + zx * zx + zy * zy)
+    return fx - along * zx, fy - along * zy
+
+
+@njit(cache=True, inline="always")
 def without_slope_gravity(ax, ay, g_n, zx, zy):
     """A stored acceleration (``ax``, ``ay``) less the slope gravity (:func:`slope_gravity`):
     the part from the particles' forces on each other (pressure, stresses, viscosity)."""
@@ -113,15 +127,21 @@ def viscosity_denominator(r2, ell, h_mean):
 
 
 @njit(cache=True, inline="always")
-def artificial_viscosity_pair(vr, ell, c_mean, inv_denominator, v_j):
+def artificial_viscosity_pair(vr, ell, c_mean, h_mean, inv_denominator, v_j):
     """Monaghan's artificial viscosity for shocks, written for depth as density.
 
-    Acts only on approaching pairs (``vr`` = v_IJ . x_IJ < 0): Pi_IJ = -alpha c_IJ mu_IJ /
-    h_IJ with mu_IJ = l min(vr, 0) / (r**2 + 0.01 l**2); contribution -V_J Pi_IJ grad W_IJ,
-    returned as the factor of grad W_IJ. ``inv_denominator`` is 1 /
-    :func:`viscosity_denominator`. Branch-free (zero for receding pairs through the min).
+    Acts only on approaching pairs (``vr`` = v_IJ . x_IJ < 0): Pi_IJ = (-alpha c_IJ mu_IJ
+    + beta mu_IJ**2) / h_IJ with mu_IJ = l min(vr, 0) / (r**2 + 0.01 l**2) (Monaghan,
+    1992); contribution -V_J Pi_IJ grad W_IJ, returned as the factor of grad W_IJ.
+    ``inv_denominator`` is 1 / :func:`viscosity_denominator`. The linear term spreads a
+    bore over a few smoothing lengths; the quadratic one grows with the square of the
+    approach speed and stops two flows that meet head-on at many times their wave speed,
+    which the linear term alone lets pass through each other. Branch-free (zero for
+    receding pairs through the min).
     """
-    return v_j * ARTIFICIAL_VISCOSITY * c_mean * ell * min(vr, 0.0) * inv_denominator
+    mu_over_h = ell * min(vr, 0.0) * inv_denominator
+    return v_j * mu_over_h * (ARTIFICIAL_VISCOSITY * c_mean
+                              - QUADRATIC_VISCOSITY * mu_over_h * h_mean)
 
 
 @njit(cache=True, inline="always")
@@ -132,8 +152,9 @@ def signal_speed(c_i, c_j, vr, inv_r):
     their approach speed. Sets the CFL step; a flow moving as a whole at any speed keeps
     the step it has at rest (Lagrangian particles carry no advection limit). The approach
     speed counts once, not Monaghan's three times: a bore overruns the water ahead of it
-    at about the speed it comes in with, and the viscosity here is the linear form alone
-    (:func:`artificial_viscosity_pair`), whose stable step the wave speeds set.
+    at about the speed it comes in with, and with it an approaching pair closes at most
+    0.6 ell a step, within which the quadratic viscosity
+    (:func:`artificial_viscosity_pair`) stops it.
     ``inv_r`` is 1/r (finite for coincident particles, whose vr = 0 adds no approach speed).
     """
     return c_i + c_j - min(vr, 0.0) * inv_r
