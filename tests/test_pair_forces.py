@@ -64,9 +64,10 @@ def brute_force(f, n):
         ell_mean = 0.5 * (ell[i] + ell)
         h_mean = 0.5 * (h[i] + h)
         mu = ell_mean * np.minimum(vr, 0.0) / (r * r + 0.01 * ell_mean**2)
-        # -V_J Pi_IJ, Pi_IJ = (-alpha c_IJ mu_IJ + beta mu_IJ**2) / h_IJ (Monaghan, 1992)
+        w = np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)
+        # -V_J Pi_IJ, Pi_IJ = (-alpha c_IJ mu_IJ + beta w_IJ**2) / h_IJ
         viscosity = -vol * (-ARTIFICIAL_VISCOSITY * 0.5 * (c[i] + c) * mu
-                            + QUADRATIC_VISCOSITY * mu * mu) / h_mean
+                            + QUADRATIC_VISCOSITY * w * w) / h_mean
         pressure = -vol * (p[i] + p) * g
         viscosity = viscosity * g
         # the viscosity moves a particle held on the surface by M^-1 of it, M = I + grad Z

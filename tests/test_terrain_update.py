@@ -118,7 +118,9 @@ def test_update_once_the_mass_is_at_rest_when_stepping_by_dt():
 
 def test_a_deposit_in_a_channel_changes_the_flow_routing():
     """The mass runs down the steep reach and stops on the gentle one: a dam across the
-    channel, behind which FlowAccumulator (no depression filling) finds pits."""
+    channel, behind which FlowAccumulator (no depression filling) finds pits. The dam's
+    crest lies on the gentle reach; its tail reaches the slope break at x = 60 m, where the
+    last of the mass piles up against the deposit (it no longer runs into it)."""
     grid, source, outlet = channel_with_a_tributary_slope()
     router = FlowAccumulator(grid, flow_director="D8")
     router.run_one_step()
@@ -129,8 +131,11 @@ def test_a_deposit_in_a_channel_changes_the_flow_routing():
                     entrainment_coefficient=0.005, update_topography=True)
     sph.run_one_step()
     deposit = grid.at_node["runout__deposit_thickness"]
-    dammed = (grid.y_of_node == 24.0) & (deposit > 0.5)
-    assert dammed.any() and grid.x_of_node[dammed].max() < 60.0
+    axis = grid.y_of_node == 24.0
+    dammed = axis & (deposit > 0.5)
+    assert dammed.any() and grid.x_of_node[dammed].max() <= 60.0
+    crest = np.flatnonzero(axis)[np.argmax(deposit[axis])]
+    assert grid.x_of_node[crest] < 60.0
     router.run_one_step()
     area_after = grid.at_node["drainage_area"][outlet]
     receivers = grid.at_node["flow__receiver_node"]

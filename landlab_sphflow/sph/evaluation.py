@@ -159,10 +159,11 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
     denominator = viscosity_denominator(r2, ell, h_mean)
     inv_both = 1.0 / (denominator * r)  # one division for the viscosity and the signal speed
     pressure = pressure_pair(p_i, p_j, v_j) * g
+    inv_r = denominator * inv_both
     viscosity = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), h_mean, r * inv_both,
-                                          v_j) * g
+                                          inv_r, v_j) * g
     return (pressure * dx, pressure * dy, viscosity * dx, viscosity * dy,
-            signal_speed(c_i, c_j, vr, denominator * inv_both), g)
+            signal_speed(c_i, c_j, vr, inv_r), g)
 
 
 @njit(cache=True, inline="always")

@@ -23,9 +23,10 @@ from .kernels import kernel_gradient_from, kernel_w_from
 
 ARTIFICIAL_VISCOSITY = 0.5
 """Monaghan's alpha for the artificial viscosity, its linear term (dimensionless)."""
-QUADRATIC_VISCOSITY = 2.0 * ARTIFICIAL_VISCOSITY
-"""Monaghan's beta, the quadratic term (dimensionless; his ratio beta = 2 alpha): the term
-that keeps flows meeting at many times the wave speed from passing through each other."""
+QUADRATIC_VISCOSITY = 2.0
+"""Monaghan's beta, the quadratic term on the pair's approach speed (dimensionless): the
+term that keeps flows meeting at many times the wave speed from passing through each
+other (``tests/test_collision.py``: 1 lets them, 2 does not)."""
 
 
 @njit(cache=True, inline="always")
@@ -127,21 +128,23 @@ def viscosity_denominator(r2, ell, h_mean):
 
 
 @njit(cache=True, inline="always")
-def artificial_viscosity_pair(vr, ell, c_mean, h_mean, inv_denominator, v_j):
+def artificial_viscosity_pair(vr, ell, c_mean, h_mean, inv_denominator, inv_r, v_j):
     """Monaghan's artificial viscosity for shocks, written for depth as density.
 
     Acts only on approaching pairs (``vr`` = v_IJ . x_IJ < 0): Pi_IJ = (-alpha c_IJ mu_IJ
-    + beta mu_IJ**2) / h_IJ with mu_IJ = l min(vr, 0) / (r**2 + 0.01 l**2) (Monaghan,
-    1992); contribution -V_J Pi_IJ grad W_IJ, returned as the factor of grad W_IJ.
-    ``inv_denominator`` is 1 / :func:`viscosity_denominator`. The linear term spreads a
-    bore over a few smoothing lengths; the quadratic one grows with the square of the
-    approach speed and stops two flows that meet head-on at many times their wave speed,
-    which the linear term alone lets pass through each other. Branch-free (zero for
-    receding pairs through the min).
+    + beta w_IJ**2) / h_IJ with mu_IJ = l min(vr, 0) / (r**2 + 0.01 l**2) and w_IJ =
+    min(vr, 0) / r the approach speed (Monaghan, 1992; the quadratic term on w as in his
+    signal-velocity form of 1997, so that it stays bounded for close pairs, where mu_IJ
+    grows to 5 w_IJ); contribution -V_J Pi_IJ grad W_IJ, returned as the factor of grad
+    W_IJ. ``inv_denominator`` is 1 / :func:`viscosity_denominator`, ``inv_r`` 1/r. The
+    linear term spreads a bore over a few smoothing lengths; the quadratic one stops two
+    flows that meet head-on at many times their wave speed, which the linear term alone
+    lets pass through each other. Branch-free (zero for receding pairs through the min).
     """
-    mu_over_h = ell * min(vr, 0.0) * inv_denominator
-    return v_j * mu_over_h * (ARTIFICIAL_VISCOSITY * c_mean
-                              - QUADRATIC_VISCOSITY * mu_over_h * h_mean)
+    approach = min(vr, 0.0)
+    w = approach * inv_r
+    return v_j * (ARTIFICIAL_VISCOSITY * c_mean * ell * approach * inv_denominator
+                  - QUADRATIC_VISCOSITY * w * w / h_mean)
 
 
 @njit(cache=True, inline="always")
