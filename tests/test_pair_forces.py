@@ -64,12 +64,11 @@ def brute_force(f, n):
         ell_mean = 0.5 * (ell[i] + ell)
         h_mean = 0.5 * (h[i] + h)
         mu = ell_mean * np.minimum(vr, 0.0) / (r * r + 0.01 * ell_mean**2)
-        w = np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)
-        # -V_J Pi_IJ, Pi_IJ = (-alpha c_IJ mu_IJ + beta w_IJ**2) / h_IJ
+        w = np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)  # the approach speed
+        # -V_J Pi_IJ grad W_IJ, Pi_IJ = (-alpha c_IJ mu_IJ + beta w_IJ**2) / h_IJ
         viscosity = -vol * (-ARTIFICIAL_VISCOSITY * 0.5 * (c[i] + c) * mu
-                            + QUADRATIC_VISCOSITY * w * w) / h_mean
+                            + QUADRATIC_VISCOSITY * w * w) / h_mean * g
         pressure = -vol * (p[i] + p) * g
-        viscosity = viscosity * g
         # the viscosity moves a particle held on the surface by M^-1 of it, M = I + grad Z
         # grad Z^T
         metric = np.eye(2) + np.outer([zx[i], zy[i]], [zx[i], zy[i]])
@@ -77,7 +76,7 @@ def brute_force(f, n):
                                           np.sum((viscosity * dy)[pair])])
         ax[i] = np.sum((pressure * dx)[pair]) + fx
         ay[i] = np.sum((pressure * dy)[pair]) + fy
-        speeds = c[i] + c - np.minimum(vr, 0.0) / np.where(r > 0, r, 1.0)
+        speeds = c[i] + c - w
         signal[i] = speeds[pair].max()
     return ax, ay, signal
 
