@@ -46,6 +46,17 @@ three times as wide as the observed one- to two-cell strip 100-400 m from the to
 mapped peak depth of 3.8 m (median) on its falsely scoured nodes, i.e. the mass is there, not a
 mapping fringe; finer particles leave that band as it is.
 
+Measured again on 2026-12-18 (engine ``d2a14f5``: quadratic node weights, wide particles at
+kernel ratio 1.0, the remap columns now kernel 1.0 = the engine / 0.775 / 0.6, 2 threads):
+
+====================  ====  ======================  ==========  ===========================
+lever                 runs  engine IoU              runout (m)  calibrated, remapped deposit
+                            best / calib. / median  calibrated  nearest / kernel 0.775 / 0.6
+====================  ====  ======================  ==========  ===========================
+baseline                40  0.458 / 0.373 / 0.327   769         0.426 / 0.385 / 0.403
+spacing1.25             40  0.452 / 0.377 / 0.356   760         0.412 / 0.387 / 0.387
+====================  ====  ======================  ==========  ===========================
+
 Usage (one process, one thread; about a minute of compilation the first time)::
 
     PYTHONPATH=. NUMBA_NUM_THREADS=1 python benchmarks/msh_levers.py --lever baseline
@@ -98,6 +109,7 @@ LEVERS = {
     "baseline": lever("the notebook's ensemble"),
     "spacing3.3": lever("9 particles a cell", spacing=10.0 / 3.0),
     "spacing2.5": lever("16 particles a cell", spacing=2.5),
+    "spacing1.25": lever("64 particles a cell", spacing=1.25),
     "big": lever("4 x 40 members: is it the sampling?", per_stratum=40),
     "no_entrainment": lever("E_s = 0", strata=(0.0,), per_stratum=40),
     "es_low": lever("E_s 1e-4 to 5e-4", strata=(1e-4, 2.5e-4, 5e-4), per_stratum=20),
@@ -171,13 +183,37 @@ def _kernel_w(r, ell):
     return 4.0 * 7.0 / (4.0 * np.pi) * s * s * t ** 4 * (1.0 + 4.0 * r * s)
 
 
+def quadratic_shares(fx, fy, v, closed, n_rows, n_cols):
+    """[(nodes, shares)] of each particle's volume ``v`` over the nine nodes around its own
+    (quadratic B-spline weights, renormalised over the nodes that are not closed), as
+    :func:`landlab_sphflow.sph.mapping.spread_quadratic`."""
+    def weights(f):
+        c = np.floor(f + 0.5).astype(int)
+        d = f - c
+        return c, (0.5 * (0.5 - d) ** 2, 0.75 - d * d, 0.5 * (0.5 + d) ** 2)
+
+    col, wx = weights(fx)
+    row, wy = weights(fy)
+    col = np.clip(col, 1, n_cols - 2)
+    row = np.clip(row, 1, n_rows - 2)
+    parts = [((row - 1 + a) * n_cols + col - 1 + b, wy[a] * wx[b])
+             for a in range(3) for b in range(3)]
+    parts = [(nodes, np.where(closed[nodes], 0.0, w)) for nodes, w in parts]
+    total = sum(w for _, w in parts)
+    nearest = np.floor(fy + 0.5).astype(int) * n_cols + np.floor(fx + 0.5).astype(int)
+    shares = [(nodes, v * np.divide(w, total, out=np.zeros_like(w), where=total > 0))
+              for nodes, w in parts]
+    return shares + [(nearest, np.where(total > 0, 0.0, v))]
+
+
 def remapped_deposits(sph):
     """Deposit thickness of the final particles with other mappings (node arrays).
 
-    ``kernel{ratio}`` re-implements the engine's mapping (bilinear for a particle that
-    covers no more than a cell, V/h <= cell area; else the kernel of smoothing length
-    ratio * sqrt(V/h), within 0.5 to 4 cells) with the ratio as a parameter: 1.3 is the
-    engine's (checked against its field).
+    ``kernel{ratio}`` re-implements the engine's mapping (quadratic B-spline weights over
+    nine nodes for a particle that covers no more than a cell, V/h <= cell area; else the
+    kernel of smoothing length ratio * sqrt(V/h), within 0.5 to 4 cells) with the ratio as
+    a parameter: 1.0 is the engine's (``sph.kernel_scatter.MAP_RATIO``, checked against its
+    field).
     """
     p = sph.particles
     x, y, v, h = p["x"].values, p["y"].values, p["volume"].values, p["flow_depth"].values
@@ -201,10 +237,11 @@ def remapped_deposits(sph):
         np.add.at(bilinear, (row + dr) * n_cols + col + dc, share)
     out = {"deposit_bilinear": bilinear / CELL_AREA, "deposit_nearest": nearest / CELL_AREA}
     one_cell = v <= h * CELL_AREA
+    narrow = quadratic_shares(fx[one_cell], fy[one_cell], v[one_cell], closed, n_rows, n_cols)
     for ratio in KERNEL_RATIOS:
         mapped = np.zeros(GRID.number_of_nodes)
-        for (dr, dc, _), share in zip(corners, bilinear_share, strict=True):
-            np.add.at(mapped, ((row + dr) * n_cols + col + dc)[one_cell], share[one_cell])
+        for nodes, share in narrow:
+            np.add.at(mapped, nodes, share)
         for i in np.flatnonzero(~one_cell):
             ell = min(max(ratio * np.sqrt(v[i] / h[i]), 0.5 * dx), 4.0 * dx)
             reach = 2.0 * ell
@@ -226,7 +263,7 @@ def remapped_deposits(sph):
     return out
 
 
-KERNEL_RATIOS = (1.3, 0.775, 0.6)
+KERNEL_RATIOS = (1.0, 0.775, 0.6)
 REMAPS = ("deposit_bilinear", "deposit_nearest", *(f"deposit_kernel{r}" for r in KERNEL_RATIOS))
 REMAPPED = {}
 """The remapped deposits of each member, by its parameters (run_ensemble keeps only the
@@ -249,7 +286,7 @@ def landslide(coefficient, spacing, settings=None):
         sph.run_one_step()
         remapped = remapped_deposits(sph)
         engine = grid.at_node["runout__deposit_thickness"]
-        error = np.abs(remapped["deposit_kernel1.3"] - engine).max()
+        error = np.abs(remapped["deposit_kernel1.0"] - engine).max()
         assert error <= 1e-9 * max(engine.max(), 1.0), error  # the remap is the engine's
         REMAPPED[_key(keywords["rheology"], coefficient)] = remapped
         return sph

@@ -9,7 +9,14 @@ the cells of its window, each computed in SIMD lanes and masked), with the rates
 
     python benchmarks/profile_step.py                 # 1e5 particles, 2 threads
     python benchmarks/profile_step.py 10000 1         # particles, threads
+    python benchmarks/profile_step.py --case avaHit --at 20    # a real DEM's state
+
+``--case`` takes the state of one of the real cases (``tests.real_cases``, AvaFrame's
+avaGar / avaHit, read from ``../shared``: the data stay out of this repository) run as
+``real_terrain.py`` runs it, to ``--at`` simulated seconds, on 2 threads.
 """
+import argparse
+import pathlib
 import sys
 import time
 
@@ -169,12 +176,30 @@ def time_stages(named_calls, repeats=REPEATS):
     return timed
 
 
-def main(n_particles=100_000, threads=2):
+def real_case_state(name, at):
+    """The component of a real case (``tests.real_cases``) stepped to ``at`` s."""
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+    from landlab_sphflow import Frictional, SPHRunout
+    from tests.energy import DENSITY, FLUID_DENSITY
+    from tests.real_cases import TAN_PHI, load_case
+
+    real = load_case(name)
+    sph = SPHRunout(real.grid, source_mask=real.source_mask,
+                    source_thickness=real.source_thickness,
+                    rheology=Frictional(tan_phi=TAN_PHI), density=DENSITY,
+                    fluid_density=FLUID_DENSITY, max_duration=600.0)
+    sph.run_one_step(at)
+    print(f"{name} at t = {sph.elapsed_time:g} s after {sph.n_steps} steps")
+    return sph
+
+
+def main(n_particles=100_000, threads=2, real=None, at=20.0):
     numba.set_num_threads(threads)
-    sph = case(n_particles)
+    sph = case(n_particles) if real is None else real_case_state(real, at)
     sim = sph._sim
     assert sim.rheo_kind == FRICTIONAL
-    sim.run(np.inf, max_steps=20, stop_at_rest=False)
+    if real is None:
+        sim.run(np.inf, max_steps=20, stop_at_rest=False)
     start = time.perf_counter()
     steps = sim.run(np.inf, max_steps=10, stop_at_rest=False)
     step_ms = 1e3 * (time.perf_counter() - start) / steps
@@ -185,7 +210,8 @@ def main(n_particles=100_000, threads=2):
     print(f"  {'sum of stages':<20} {sum(ms for _, ms in timed):8.2f} ms")
     ms = dict(timed)
     own, reverse, tested = pair_counts(sim)  # the ghosts (if any) are left out here
-    n = sim.state.n
+    n = int(np.count_nonzero(sim.state.status[:sim.state.n] != REMOVED))  # live ones
+    print(f"{n} live particles (merged or gone: {sim.state.n - n})")
     print(f"per particle: {own:.1f} own-support partners + {reverse:.1f} reverse = "
           f"{own + reverse:.1f} pairs; {tested:.1f} candidates evaluated (own support's cells)")
     for stage in ("search + depth", "pair forces"):
@@ -193,5 +219,9 @@ def main(n_particles=100_000, threads=2):
               f"{n * (own + reverse) / ms[stage] / 1e3:.0f}e6 pairs/s")
 
 if __name__ == "__main__":
-    args = [int(a) for a in sys.argv[1:]]
-    main(*args)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("counts", nargs="*", type=int, help="particles, threads")
+    parser.add_argument("--case", help="a real case (avaGar, avaHit) instead of the plane")
+    parser.add_argument("--at", type=float, default=20.0, help="its simulated time (s)")
+    args = parser.parse_args()
+    main(*args.counts, real=args.case, at=args.at)
