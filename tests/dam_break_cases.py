@@ -77,8 +77,9 @@ def _score(sph, x, depth, exact, region, exact_front, origin, h_reservoir):
     }
 
 
-def ritter_case(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None):
-    """Dry-bed dam break; ``spacing_ratio`` x node spacing (default: the component's)."""
+def ritter_run(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None):
+    """Dry-bed dam break run to ``t``; ``spacing_ratio`` x node spacing (default: the
+    component's). Returns ``(sph, x, depth, exact)``: the channel profile and Ritter's."""
     grid = channel_grid(-6.0, 12.0, width, NODE_SPACING)
     source = (grid.x_of_node < 0.0) & (grid.status_at_node == 0)
     spacing = None if spacing_ratio is None else spacing_ratio * NODE_SPACING
@@ -87,7 +88,12 @@ def ritter_case(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None):
                     max_particle_growth=SPLITTING)
     sph.run_one_step(dt=t)
     x, depth = channel_profile(sph)
-    exact = ritter_depth(x, t, h_left)
+    return sph, x, depth, ritter_depth(x, t, h_left)
+
+
+def ritter_case(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None):
+    """Dry-bed dam break scored (see :func:`ritter_run`)."""
+    sph, x, depth, exact = ritter_run(width, t, h_left, spacing_ratio)
     c0 = math.sqrt(9.81 * h_left)
     region = (x >= -c0 * t - NODE_SPACING) & (x <= 2 * c0 * t + NODE_SPACING)
     # the exact front at 1 % of h_left, from the similarity solution
