@@ -1,6 +1,7 @@
 """Dam-break fronts scored on the grid fields users read, at the default particle spacing.
 
     python benchmarks/fronts.py [ritter|stoker|mangeney|convergence|tip|all] [--cfl C]
+                                [--growth G]
 
 Each case runs the component in a walled channel (``tests/helpers.channel_grid``) and
 scores ``runout__flow_depth`` averaged across the channel against the exact solution at
@@ -10,7 +11,9 @@ the reservoir depth (interpolated between nodes), and the leading particle.
 ``tip`` prints Ritter's tip (2 m channel, t = 0.5 s) node by node: the grid field, the exact
 depth and the particles' volume per 0.1 m of channel over its width (their own depth, as
 the field would be if the particles were evenly spread along x). ``--cfl`` runs everything
-with another CFL number (``simulation.CFL_NUMBER``, default 0.3).
+with another CFL number (``simulation.CFL_NUMBER``, default 0.3), ``--growth`` with another
+``max_particle_growth`` (``tests.dam_break_cases.SPLITTING``, 2 unless given; 1 is the
+component's default, splitting off).
 """
 import argparse
 import pathlib
@@ -22,6 +25,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 import landlab_sphflow.simulation as simulation  # noqa: E402
+import tests.dam_break_cases as dam_break_cases  # noqa: E402
 from tests.dam_break_cases import (  # noqa: E402
     mangeney_case,
     ritter_case,
@@ -86,7 +90,11 @@ if __name__ == "__main__":
     parser.add_argument("which", nargs="?", default="all",
                         choices=("ritter", "stoker", "mangeney", "convergence", "tip", "all"))
     parser.add_argument("--cfl", type=float, help="CFL number (default the engine's 0.3)")
+    parser.add_argument("--growth", type=float,
+                        help="max_particle_growth (default 2; the component's own is 1)")
     args = parser.parse_args()
     if args.cfl is not None:
         simulation.CFL_NUMBER = args.cfl
+    if args.growth is not None:
+        dam_break_cases.SPLITTING = args.growth
     main(args.which)

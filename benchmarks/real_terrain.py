@@ -189,6 +189,9 @@ def main(argv=None):
                         help="simulated seconds between energy audits (default 0.5)")
     parser.add_argument("--merge-area", type=float, default=None,
                         help="SPHRunout's merge_area (default its own; 0: no merging)")
+    parser.add_argument("--max-particle-growth", type=float, default=None,
+                        help="SPHRunout's max_particle_growth (default its own, 1: no "
+                             "splitting)")
     parser.add_argument("--out", type=pathlib.Path, default=None,
                         help="folder for the PNGs, JSON and AvaFrame's files (default: temp)")
     args = parser.parse_args(argv)
@@ -224,7 +227,8 @@ def main(argv=None):
         start = time.perf_counter()
         sph, audit = run_case(case, wall_budget=args.wall_budget, chunk=args.chunk,
                               max_time=args.max_time, on_chunk=progress,
-                              merge_area=args.merge_area)
+                              merge_area=args.merge_area,
+                              max_particle_growth=args.max_particle_growth)
         total = time.perf_counter() - start
         at = case.grid.at_node
         metrics = compare(case, at["runout__peak_flow_depth"], at["runout__peak_velocity"])

@@ -84,10 +84,12 @@ class SPHRunout(Component):
         Where the flow thins, particles split to keep its resolution (a dam-break tip, a
         spreading sheet; :mod:`~landlab_sphflow.sph.splitting`), until the run holds this
         many times the particles it seeded; 1 (the default) turns splitting off. 2 sharpens
-        dam-break fronts on the grid fields (``benchmarks/fronts.py``: the Ritter front at
-        1 % of the reservoir depth -6 % instead of -24 %) at the cost of the particles it
-        adds; on the real avalanche DEMs of ``benchmarks/real_terrain.py`` it tripled the
-        wall time and left the hazard metrics as they were (see ``docs/physics.md``).
+        dam-break fronts on the grid fields (``benchmarks/fronts.py`` against ``fronts.py
+        --growth 1``: the Ritter front at 1 % of the reservoir depth -1.7 % instead of
+        -24.7 %, Stoker's middle depth -0.5 % instead of +5.7 %) at the cost of the
+        particles it adds; on the real avalanche DEMs of ``benchmarks/real_terrain.py``
+        (``--max-particle-growth 2``) it made the runs 2.1-2.8 times as long and left the
+        hazard metrics as they were (see ``docs/physics.md``).
     merge_area : float, optional
         Where the flow piles up, a particle whose column (volume over depth) covers less
         than this many seeding cells merges with its nearest crowded neighbours; merged

@@ -371,11 +371,14 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
 
 
 def run_frictional(grid, source_mask, source_thickness, release_top, tan_phi,
-                   merge_area=None, **limits):
-    """``Frictional(tan_phi)`` (dry), density 200, default particle spacing (and merging,
-    unless ``merge_area`` is given), audited by :func:`run_audited` with ``limits``
-    (``chunk``, ``max_time``, ``wall_budget``, ...); returns ``(sph, audit)``."""
+                   merge_area=None, max_particle_growth=None, **limits):
+    """``Frictional(tan_phi)`` (dry), density 200, default particle spacing (and merging
+    and splitting, unless ``merge_area`` or ``max_particle_growth`` is given), audited by
+    :func:`run_audited` with ``limits`` (``chunk``, ``max_time``, ``wall_budget``, ...);
+    returns ``(sph, audit)``."""
     merging = {} if merge_area is None else {"merge_area": merge_area}
+    if max_particle_growth is not None:
+        merging["max_particle_growth"] = max_particle_growth
     sph = SPHRunout(grid, source_mask=source_mask, source_thickness=source_thickness,
                     rheology=Frictional(tan_phi=tan_phi), density=DENSITY,
                     fluid_density=FLUID_DENSITY, max_duration=limits.get("max_time", 600.0),

@@ -104,12 +104,13 @@ def load_case(name, folder=None):
 
 
 def run_case(case, wall_budget=600.0, chunk=0.5, max_time=400.0, on_chunk=None,
-             merge_area=None):
-    """Our run: Frictional(tan_phi=0.4), density 200, default spacing (and merging, unless
-    ``merge_area`` is given), audited in chunks until the event ends by itself,
-    ``max_time`` or ``wall_budget``; returns (sph, audit)."""
+             merge_area=None, max_particle_growth=None):
+    """Our run: Frictional(tan_phi=0.4), density 200, default spacing (and merging and
+    splitting, unless ``merge_area`` or ``max_particle_growth`` is given), audited in chunks
+    until the event ends by itself, ``max_time`` or ``wall_budget``; returns (sph, audit)."""
     return run_frictional(case.grid, case.source_mask, case.source_thickness,
-                          case.release_top, TAN_PHI, merge_area=merge_area, chunk=chunk,
+                          case.release_top, TAN_PHI, merge_area=merge_area,
+                          max_particle_growth=max_particle_growth, chunk=chunk,
                           max_time=max_time, wall_budget=wall_budget, on_chunk=on_chunk)
 
 
