@@ -77,23 +77,24 @@ def _score(sph, x, depth, exact, region, exact_front, origin, h_reservoir):
     }
 
 
-def ritter_run(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None):
+def ritter_run(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None, growth=None):
     """Dry-bed dam break run to ``t``; ``spacing_ratio`` x node spacing (default: the
-    component's). Returns ``(sph, x, depth, exact)``: the channel profile and Ritter's."""
+    component's), ``growth`` its ``max_particle_growth`` (default :data:`SPLITTING`).
+    Returns ``(sph, x, depth, exact)``: the channel profile and Ritter's."""
     grid = channel_grid(-6.0, 12.0, width, NODE_SPACING)
     source = (grid.x_of_node < 0.0) & (grid.status_at_node == 0)
     spacing = None if spacing_ratio is None else spacing_ratio * NODE_SPACING
     sph = SPHRunout(grid, source_mask=source, source_thickness=h_left,
                     rheology=Frictional(tan_phi=0.0), particle_spacing=spacing,
-                    max_particle_growth=SPLITTING)
+                    max_particle_growth=SPLITTING if growth is None else growth)
     sph.run_one_step(dt=t)
     x, depth = channel_profile(sph)
     return sph, x, depth, ritter_depth(x, t, h_left)
 
 
-def ritter_case(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None):
+def ritter_case(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None, growth=None):
     """Dry-bed dam break scored (see :func:`ritter_run`)."""
-    sph, x, depth, exact = ritter_run(width, t, h_left, spacing_ratio)
+    sph, x, depth, exact = ritter_run(width, t, h_left, spacing_ratio, growth)
     c0 = math.sqrt(9.81 * h_left)
     region = (x >= -c0 * t - NODE_SPACING) & (x <= 2 * c0 * t + NODE_SPACING)
     # the exact front at 1 % of h_left, from the similarity solution

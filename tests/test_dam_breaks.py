@@ -6,7 +6,8 @@ default particle spacing (half the node spacing), with particle splitting on
 The tolerances are those of the issue that set them: Ritter L1(h) and front at 1 % of the
 reservoir depth within 3 %, Stoker middle depth and bore within 3 %, Mangeney L1(h) and
 front within 5 %, the leading particle within 5 % (Ritter's; Mangeney's is not met, see
-``docs/physics.md``), and each halving of the spacing 1.6x better in L1(h).
+``docs/physics.md``), and each halving of the spacing 1.6x better in L1(h). With the
+component's own default (no splitting) Ritter's front is not met: an ``xfail(strict)``.
 """
 import pytest
 
@@ -21,6 +22,16 @@ def test_ritter_grid_fields(width):
     print(score)
     assert score["volume error"] < 1e-10
     assert score["L1"] <= 0.03
+    assert abs(score["front error"]) <= 0.03
+
+
+@pytest.mark.xfail(strict=True, reason="splitting is off by default; without it the front "
+                   "lies 24.7 % behind (docs/physics.md, 'Splitting')")
+def test_ritter_front_at_the_component_defaults():
+    """The same bound with every keyword at the component's default (no splitting): a
+    known gap, measured at -24.7 %; this fails the suite the day it passes."""
+    score = ritter_case(growth=1.0)
+    print(score)
     assert abs(score["front error"]) <= 0.03
 
 
