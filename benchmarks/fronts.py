@@ -12,7 +12,7 @@ the reservoir depth (interpolated between nodes), and the leading particle.
 depth and the particles' volume per 0.1 m of channel over its width (their own depth, as
 the field would be if the particles were evenly spread along x). ``--cfl`` runs everything
 with another CFL number (``simulation.CFL_NUMBER``, default 0.3), ``--growth`` with another
-``max_particle_growth`` (``tests.dam_break_cases.SPLITTING``, 2 unless given; 1 is the
+``max_particle_growth`` (2 unless given, ``tests.dam_break_cases.SPLITTING``; 1 is the
 component's default, splitting off).
 """
 import argparse
@@ -25,8 +25,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 import landlab_sphflow.simulation as simulation  # noqa: E402
-import tests.dam_break_cases as dam_break_cases  # noqa: E402
 from tests.dam_break_cases import (  # noqa: E402
+    SPLITTING,
     mangeney_case,
     ritter_case,
     ritter_run,
@@ -40,9 +40,10 @@ def _show(name, score, wall):
     print(f"{name}: " + ", ".join(parts) + f"  [{wall:.1f} s]", flush=True)
 
 
-def show_tip(width=2.0, t=0.5, h_left=10.0, reach=(6.5, 9.5), bin_width=0.1):
+def show_tip(width=2.0, t=0.5, h_left=10.0, reach=(6.5, 9.5), bin_width=0.1,
+             growth=SPLITTING):
     """Ritter's tip: field, exact depth and the particles' volume per length of channel."""
-    sph, x, depth, exact = ritter_run(width=width, t=t, h_left=h_left)
+    sph, x, depth, exact = ritter_run(width=width, t=t, h_left=h_left, growth=growth)
     near = (x > reach[0]) & (x < reach[1])
     print("node x (m)      " + " ".join(f"{v:6.2f}" for v in x[near]))
     print("field (m)       " + " ".join(f"{v:6.3f}" for v in depth[near]))
@@ -56,29 +57,30 @@ def show_tip(width=2.0, t=0.5, h_left=10.0, reach=(6.5, 9.5), bin_width=0.1):
     print("  V / area (m)  " + " ".join(f"{v / (bin_width * width):5.2f}" for v in summed))
 
 
-def main(which):
+def main(which, growth=SPLITTING):
     if which == "tip":
-        show_tip()
+        show_tip(growth=growth)
     if which in ("ritter", "all"):
         for width in (2.0, 0.75):
             start = time.perf_counter()
-            _show(f"Ritter width {width}", ritter_case(width=width), time.perf_counter() - start)
+            score = ritter_case(width=width, growth=growth)
+            _show(f"Ritter width {width}", score, time.perf_counter() - start)
     if which in ("stoker", "all"):
         start = time.perf_counter()
-        _show("Stoker", stoker_case(), time.perf_counter() - start)
+        _show("Stoker", stoker_case(growth=growth), time.perf_counter() - start)
     if which in ("mangeney", "all"):
         for h0 in (2.0, 5.0):
             for width in (2.0, 0.75):
                 for travel in (5.0, 15.0):
                     start = time.perf_counter()
-                    score = mangeney_case(h0=h0, width=width, travel=travel)
+                    score = mangeney_case(h0=h0, width=width, travel=travel, growth=growth)
                     _show(f"Mangeney h0 {h0} width {width} travel {travel} h0", score,
                           time.perf_counter() - start)
     if which in ("convergence", "all"):
         previous = None
         for ratio in (0.5, 0.25, 0.125):
             start = time.perf_counter()
-            score = ritter_case(width=2.0, spacing_ratio=ratio)
+            score = ritter_case(width=2.0, spacing_ratio=ratio, growth=growth)
             _show(f"Ritter spacing {ratio} dx", score, time.perf_counter() - start)
             if previous is not None:
                 print(f"  L1 improvement {previous / score['L1']:.2f}x")
@@ -90,11 +92,10 @@ if __name__ == "__main__":
     parser.add_argument("which", nargs="?", default="all",
                         choices=("ritter", "stoker", "mangeney", "convergence", "tip", "all"))
     parser.add_argument("--cfl", type=float, help="CFL number (default the engine's 0.3)")
-    parser.add_argument("--growth", type=float,
-                        help="max_particle_growth (default 2; the component's own is 1)")
+    parser.add_argument("--growth", type=float, default=SPLITTING,
+                        help=f"max_particle_growth (default {SPLITTING:g}; the component's "
+                             f"own is 1)")
     args = parser.parse_args()
     if args.cfl is not None:
         simulation.CFL_NUMBER = args.cfl
-    if args.growth is not None:
-        dam_break_cases.SPLITTING = args.growth
-    main(args.which)
+    main(args.which, args.growth)

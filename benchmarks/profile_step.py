@@ -179,15 +179,11 @@ def time_stages(named_calls, repeats=REPEATS):
 def real_case_state(name, at):
     """The component of a real case (``tests.real_cases``) stepped to ``at`` s."""
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-    from landlab_sphflow import Frictional, SPHRunout
-    from tests.energy import DENSITY, FLUID_DENSITY
+    from tests.energy import frictional_component
     from tests.real_cases import TAN_PHI, load_case
 
     real = load_case(name)
-    sph = SPHRunout(real.grid, source_mask=real.source_mask,
-                    source_thickness=real.source_thickness,
-                    rheology=Frictional(tan_phi=TAN_PHI), density=DENSITY,
-                    fluid_density=FLUID_DENSITY, max_duration=600.0)
+    sph = frictional_component(real.grid, real.source_mask, real.source_thickness, TAN_PHI)
     sph.run_one_step(at)
     print(f"{name} at t = {sph.elapsed_time:g} s after {sph.n_steps} steps")
     return sph

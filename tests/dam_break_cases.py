@@ -77,22 +77,22 @@ def _score(sph, x, depth, exact, region, exact_front, origin, h_reservoir):
     }
 
 
-def ritter_run(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None, growth=None):
+def ritter_run(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None, growth=SPLITTING):
     """Dry-bed dam break run to ``t``; ``spacing_ratio`` x node spacing (default: the
-    component's), ``growth`` its ``max_particle_growth`` (default :data:`SPLITTING`).
+    component's), ``growth`` its ``max_particle_growth``.
     Returns ``(sph, x, depth, exact)``: the channel profile and Ritter's."""
     grid = channel_grid(-6.0, 12.0, width, NODE_SPACING)
     source = (grid.x_of_node < 0.0) & (grid.status_at_node == 0)
     spacing = None if spacing_ratio is None else spacing_ratio * NODE_SPACING
     sph = SPHRunout(grid, source_mask=source, source_thickness=h_left,
                     rheology=Frictional(tan_phi=0.0), particle_spacing=spacing,
-                    max_particle_growth=SPLITTING if growth is None else growth)
+                    max_particle_growth=growth)
     sph.run_one_step(dt=t)
     x, depth = channel_profile(sph)
     return sph, x, depth, ritter_depth(x, t, h_left)
 
 
-def ritter_case(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None, growth=None):
+def ritter_case(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None, growth=SPLITTING):
     """Dry-bed dam break scored (see :func:`ritter_run`)."""
     sph, x, depth, exact = ritter_run(width, t, h_left, spacing_ratio, growth)
     c0 = math.sqrt(9.81 * h_left)
@@ -102,13 +102,13 @@ def ritter_case(width=2.0, t=0.5, h_left=10.0, spacing_ratio=None, growth=None):
     return _score(sph, x, depth, exact, region, exact_front, 0.0, h_left)
 
 
-def stoker_case(width=2.0, t=0.4, h_left=10.0, h_right=1.0):
+def stoker_case(width=2.0, t=0.4, h_left=10.0, h_right=1.0, growth=SPLITTING):
     """Wet-bed dam break: middle depth and bore position on the grid field."""
     grid = channel_grid(-6.0, 8.0, width, NODE_SPACING, right="wall")
     core = grid.status_at_node == 0
     thickness = np.where(grid.x_of_node < 0.0, h_left, h_right)
     sph = SPHRunout(grid, source_mask=core, source_thickness=thickness,
-                    rheology=Frictional(tan_phi=0.0), max_particle_growth=SPLITTING)
+                    rheology=Frictional(tan_phi=0.0), max_particle_growth=growth)
     sph.run_one_step(dt=t)
     x, depth = channel_profile(sph)
     h_m, speed = stoker_state(h_left, h_right)
@@ -138,7 +138,8 @@ def mangeney_time(h0, travel, slope, friction):
     return (-2 * c0 + math.sqrt(4 * c0 * c0 + 2 * m * travel)) / m
 
 
-def mangeney_case(h0=5.0, width=2.0, travel=5.0, slope_deg=30.0, friction_deg=20.0):
+def mangeney_case(h0=5.0, width=2.0, travel=5.0, slope_deg=30.0, friction_deg=20.0,
+                  growth=SPLITTING):
     """Dam break on an incline with Coulomb friction, run until the exact front has
     travelled ``travel`` x h0 along the slope."""
     slope, friction = math.radians(slope_deg), math.radians(friction_deg)
@@ -158,7 +159,7 @@ def mangeney_case(h0=5.0, width=2.0, travel=5.0, slope_deg=30.0, friction_deg=20
     source = (grid.x_of_node < 0.0) & (grid.status_at_node == 0)
     sph = SPHRunout(grid, source_mask=source, source_thickness=h0 / cos,
                     rheology=Frictional(tan_phi=math.tan(friction)),
-                    max_particle_growth=SPLITTING)
+                    max_particle_growth=growth)
     sph.run_one_step(dt=t)
     x, depth = channel_profile(sph)
     # Mangeney's solution is in slope coordinates: s = x / cos, normal thickness h cos

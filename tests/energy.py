@@ -370,6 +370,15 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
     return audit
 
 
+def frictional_component(grid, source_mask, source_thickness, tan_phi, max_duration=600.0,
+                         **keywords):
+    """``SPHRunout`` with ``Frictional(tan_phi)`` (dry), density 200, default particle
+    spacing, and any other ``keywords``."""
+    return SPHRunout(grid, source_mask=source_mask, source_thickness=source_thickness,
+                     rheology=Frictional(tan_phi=tan_phi), density=DENSITY,
+                     fluid_density=FLUID_DENSITY, max_duration=max_duration, **keywords)
+
+
 def run_frictional(grid, source_mask, source_thickness, release_top, tan_phi,
                    merge_area=None, max_particle_growth=None, **limits):
     """``Frictional(tan_phi)`` (dry), density 200, default particle spacing (and merging
@@ -379,8 +388,6 @@ def run_frictional(grid, source_mask, source_thickness, release_top, tan_phi,
     merging = {} if merge_area is None else {"merge_area": merge_area}
     if max_particle_growth is not None:
         merging["max_particle_growth"] = max_particle_growth
-    sph = SPHRunout(grid, source_mask=source_mask, source_thickness=source_thickness,
-                    rheology=Frictional(tan_phi=tan_phi), density=DENSITY,
-                    fluid_density=FLUID_DENSITY, max_duration=limits.get("max_time", 600.0),
-                    **merging)
+    sph = frictional_component(grid, source_mask, source_thickness, tan_phi,
+                               max_duration=limits.get("max_time", 600.0), **merging)
     return sph, run_audited(sph, release_top, **limits)
