@@ -46,7 +46,11 @@ FXX, FXY, FYX, FYY = 37, 38, 39, 40
 """Rows of each particle's deformation gradient F since it was seeded, split or merged,
 scaled to a unit determinant: the shape its column has taken (the area is V / h), whose
 longest axis a split divides (see :mod:`~landlab_sphflow.sph.splitting`)."""
-N_FIELDS = 41
+PRESSURE_ACCEL = 41
+"""Row of the magnitude of each particle's pressure acceleration from its pairs (m/s**2) at
+the last rate evaluation, for the time step's force limit
+(:func:`~landlab_sphflow.sph.integrator.particle_time_step`)."""
+N_FIELDS = 42
 
 (CX, CY, CVOL, CELL, CINVS, CWNORM, CGNORM, CVX, CVY, CCS, CPF, CH, CSXX, CSXY,
  CSYY, CCHANGES) = range(16)

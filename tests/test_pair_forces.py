@@ -14,6 +14,7 @@ from landlab_sphflow.particles import (
     FYX,
     FYY,
     PF,
+    PRESSURE_ACCEL,
     SIGNAL,
     VOL,
     VX,
@@ -53,6 +54,7 @@ def brute_force(f, n):
     zx, zy = f[ZX, :n], f[ZY, :n]
     ax = np.zeros(n)
     ay = np.zeros(n)
+    pressure_accel = np.zeros(n)
     signal = np.zeros(n)
     for i in range(n):
         dx = x[i] - x
@@ -74,11 +76,18 @@ def brute_force(f, n):
         metric = np.eye(2) + np.outer([zx[i], zy[i]], [zx[i], zy[i]])
         fx, fy = np.linalg.solve(metric, [np.sum((viscosity * dx)[pair]),
                                           np.sum((viscosity * dy)[pair])])
-        ax[i] = np.sum((pressure * dx)[pair]) + fx
-        ay[i] = np.sum((pressure * dy)[pair]) + fy
-        speeds = c[i] + c - w
-        signal[i] = speeds[pair].max()
-    return ax, ay, signal
+        px = np.sum((pressure * dx)[pair])
+        py = np.sum((pressure * dy)[pair])
+        ax[i] = px + fx
+        ay[i] = py + fy
+        pressure_accel[i] = np.hypot(px, py)
+        # the approach speed counts whole within the pair's mean smoothing length, by
+        # ell / r beyond it
+        speeds = c[i] + c - w * np.minimum(1.0, ell_mean / np.where(r > 0, r, 1.0))
+        # the own-support loop also visits the self pair (r = 0, no approach): 2 c_I, the
+        # floor the time step takes anyway
+        signal[i] = max(speeds[pair].max(), 2.0 * c[i])
+    return ax, ay, pressure_accel, signal
 
 
 def random_forces_case(dt):
@@ -113,10 +122,12 @@ def random_forces_case(dt):
 
 def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
     f, n = random_forces_case(0.0)
-    ax, ay, signal = brute_force(f, n)
+    ax, ay, pressure_accel, signal = brute_force(f, n)
     scale = np.abs(np.concatenate([ax, ay])).max()
     np.testing.assert_allclose(f[AX, :n], ax, rtol=1e-10, atol=1e-12 * scale)
     np.testing.assert_allclose(f[AY, :n], ay, rtol=1e-10, atol=1e-12 * scale)
+    np.testing.assert_allclose(f[PRESSURE_ACCEL, :n], pressure_accel, rtol=1e-10,
+                               atol=1e-12 * scale)
     # the largest signal speed is kept rounded up to a whole tick (an integer maximum)
     assert np.all(f[SIGNAL, :n] >= signal * (1.0 - 1e-12)), "signal speed below the exact one"
     assert np.all(f[SIGNAL, :n] <= signal * (1.0 + 1e-12) + SIGNAL_TICK), "more than a tick up"

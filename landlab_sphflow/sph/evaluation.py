@@ -33,6 +33,7 @@ from ..particles import (
     HWREL,
     P1,
     PF,
+    PRESSURE_ACCEL,
     REMOVED,
     SIGNAL,
     VOL,
@@ -163,7 +164,7 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
     viscosity = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), h_mean, r * inv_both,
                                           inv_r, v_j) * g
     return (pressure * dx, pressure * dy, viscosity * dx, viscosity * dy,
-            signal_speed(c_i, c_j, vr, inv_r), g)
+            signal_speed(c_i, c_j, vr, inv_r, ell), g)
 
 
 @njit(cache=True, inline="always")
@@ -307,6 +308,7 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             syx += weight * dvy * offset[0]
             syy += weight * dvy * offset[1]
         bx, by = held_on_surface(bx, by, fields[ZX, i], fields[ZY, i])
+        fields[PRESSURE_ACCEL, i] = math.sqrt(ax * ax + ay * ay)
         fields[AX, i] += ax + bx
         fields[AY, i] += ay + by
         fields[SIGNAL, i] = signal * SIGNAL_TICK

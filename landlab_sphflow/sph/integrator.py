@@ -52,6 +52,7 @@ from ..particles import (
     HWREL,
     P1,
     PAIR_WORK,
+    PRESSURE_ACCEL,
     REMOVED,
     RESTING,
     SIGNAL,
@@ -107,9 +108,12 @@ def particle_time_step(fields, i, physics, cell):
     """Largest stable step for particle i: CFL on its signal speed, force and drift limits.
 
     CFL: dt <= C ell / (v_sig / 2), v_sig the largest pair signal speed (at rest 2 c, so
-    C ell / c). Force: dt <= sqrt(ell / |a_pair|) / 4, a_pair the particles' forces on
-    each other (pressure, stress, viscosity): the slope gravity, up to several g where a
-    fast flow turns through a gully, is the terrain's and is followed by the drift limit.
+    C ell / c). Force: dt <= sqrt(ell / |a_p|) / 4, a_p the pressure acceleration from
+    the particle's pairs (row ``PRESSURE_ACCEL``). The artificial viscosity is a drag on
+    the approach speed, whose stability the CFL limit holds through the approach term of
+    the signal speed (:func:`~landlab_sphflow.sph.rates.signal_speed`); the slope gravity,
+    up to several g where a fast flow turns through a gully, is the terrain's and is
+    followed by the drift limit.
     Drift: the particle moves at most ``MAX_CELLS_PER_STEP`` grid cells, so it never skips
     a cell (walls are one cell thick) and it samples the terrain at every cell it crosses.
     The Bingham in-plane stress sets no limit: it takes its own stages over the step
@@ -120,11 +124,9 @@ def particle_time_step(fields, i, physics, cell):
     dt = physics[CFL] * ell / (0.5 * signal)
     speed = magnitude(fields[VX, i], fields[VY, i])
     reach = MAX_CELLS_PER_STEP * cell
-    pair_ax, pair_ay = without_slope_gravity(fields[AX, i], fields[AY, i], fields[GN, i],
-                                             fields[ZX, i], fields[ZY, i])
-    pair_accel = magnitude(pair_ax, pair_ay)
-    if pair_accel > 0.0:
-        dt = min(dt, 0.25 * math.sqrt(ell / pair_accel))
+    pressure_accel = fields[PRESSURE_ACCEL, i]
+    if pressure_accel > 0.0:
+        dt = min(dt, 0.25 * math.sqrt(ell / pressure_accel))
     accel = magnitude(fields[AX, i], fields[AY, i])
     if accel > 0.0:
         # the drift uses the kicked speed, at most speed + accel dt / 2: the root of

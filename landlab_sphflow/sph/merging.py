@@ -42,6 +42,7 @@ from ..particles import (
     N_FIELDS,
     PAIR_WORK,
     PID,
+    PRESSURE_ACCEL,
     REMOVED,
     SIGNAL,
     VOL,
@@ -118,10 +119,10 @@ def nearby(fields, status, i, grid, cell_start, order, taken, crowded, reach, fo
 def absorb(fields, i, j):
     """Column i takes column j: every field becomes the volume-weighted mean of the two,
     except the volume (the sum), the id (i's), the split generation (a merge undoes a
-    split: the smaller less one, at least 0), the signal and sound speeds (the larger: the
-    time step sees the faster), the accelerations, averaged without the slope gravity
-    (:func:`settle` adds the new position's), and the deformation gradient: the merged
-    column is a new one, square (F = I)."""
+    split: the smaller less one, at least 0), the signal and sound speeds and the pressure
+    acceleration (the larger: the time step sees the faster), the accelerations, averaged
+    without the slope gravity (:func:`settle` adds the new position's), and the
+    deformation gradient: the merged column is a new one, square (F = I)."""
     vi = fields[VOL, i]
     vj = fields[VOL, j]
     total = vi + vj
@@ -135,6 +136,7 @@ def absorb(fields, i, j):
     generation = max(min(fields[GENERATION, i], fields[GENERATION, j]) - 1.0, 0.0)
     signal = max(fields[SIGNAL, i], fields[SIGNAL, j])
     sound = max(fields[CS, i], fields[CS, j])
+    pressure_accel = max(fields[PRESSURE_ACCEL, i], fields[PRESSURE_ACCEL, j])
     for r in range(N_FIELDS):
         fields[r, i] = wi * fields[r, i] + wj * fields[r, j]
     fields[AX, i] = wi * pax_i + wj * pax_j
@@ -144,6 +146,7 @@ def absorb(fields, i, j):
     fields[GENERATION, i] = generation
     fields[SIGNAL, i] = signal
     fields[CS, i] = sound
+    fields[PRESSURE_ACCEL, i] = pressure_accel
     square_shape(fields, i)
 
 

@@ -148,19 +148,24 @@ def artificial_viscosity_pair(vr, ell, c_mean, h_mean, inv_denominator, inv_r, v
 
 
 @njit(cache=True, inline="always")
-def signal_speed(c_i, c_j, vr, inv_r):
-    """Signal speed of a pair, c_I + c_J - min(v_IJ . x_IJ / r, 0) (after Monaghan, 1997).
+def signal_speed(c_i, c_j, vr, inv_r, ell):
+    """Signal speed of a pair, c_I + c_J - min(v_IJ . x_IJ / r, 0) min(1, l / r) (after
+    Monaghan, 1997).
 
     The speed at which information travels between two particles: both wave speeds plus
     their approach speed. Sets the CFL step; a flow moving as a whole at any speed keeps
     the step it has at rest (Lagrangian particles carry no advection limit). The approach
     speed counts once, not Monaghan's three times: a bore overruns the water ahead of it
-    at about the speed it comes in with, and with it an approaching pair closes at most
-    0.6 ell a step, within which the quadratic viscosity
+    at about the speed it comes in with. Within the pair's mean smoothing length ``ell``
+    it counts whole, so an approaching pair closes at most 0.6 l in a CFL step (C = 0.3);
+    beyond, it counts l / r of itself, so a pair there closes at most 0.6 of its
+    separation and never comes nearer than 0.4 l in one step: a fast particle at the edge
+    of a resting one's support, where the kernel and the pair's forces are near zero,
+    does not set the step of a pair at l. Within l the quadratic viscosity
     (:func:`artificial_viscosity_pair`) stops it.
     ``inv_r`` is 1/r (finite for coincident particles, whose vr = 0 adds no approach speed).
     """
-    return c_i + c_j - min(vr, 0.0) * inv_r
+    return c_i + c_j - min(vr, 0.0) * inv_r * min(1.0, ell * inv_r)
 
 
 @njit(cache=True, inline="always")
