@@ -88,7 +88,7 @@ class SPHRunout(Component):
         --growth 1``: the Ritter front at 1 % of the reservoir depth -1.7 % instead of
         -24.7 %, Stoker's middle depth -0.5 % instead of +5.7 %) at the cost of the
         particles it adds; on the real avalanche DEMs of ``benchmarks/real_terrain.py``
-        (``--max-particle-growth 2``) it made the runs 2.1-2.8 times as long and left the
+        (``--max-particle-growth 2``) it made the runs 1.7-2.1 times as long and left the
         hazard metrics as they were (see ``docs/physics.md``).
     merge_area : float, optional
         Where the flow piles up, a particle whose column (volume over depth) covers less
