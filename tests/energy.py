@@ -385,9 +385,9 @@ def run_frictional(grid, source_mask, source_thickness, release_top, tan_phi,
     and splitting, unless ``merge_area`` or ``max_particle_growth`` is given), audited by
     :func:`run_audited` with ``limits`` (``chunk``, ``max_time``, ``wall_budget``, ...);
     returns ``(sph, audit)``."""
-    merging = {} if merge_area is None else {"merge_area": merge_area}
-    if max_particle_growth is not None:
-        merging["max_particle_growth"] = max_particle_growth
+    given = {name: value for name, value in (("merge_area", merge_area),
+                                             ("max_particle_growth", max_particle_growth))
+             if value is not None}
     sph = frictional_component(grid, source_mask, source_thickness, tan_phi,
-                               max_duration=limits.get("max_time", 600.0), **merging)
+                               max_duration=limits.get("max_time", 600.0), **given)
     return sph, run_audited(sph, release_top, **limits)

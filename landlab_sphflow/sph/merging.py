@@ -69,6 +69,9 @@ MERGE_TARGET = 2.0
 MERGE_REACH = 1.0
 """Neighbours absorbed lie within this many seeding spacings of the particle (nearest
 first, so a merge of a much crowded flow stays far more compact)."""
+TIME_STEP_ROWS = (SIGNAL, CS, PRESSURE_ACCEL)
+"""Rows a merged column takes the larger of, not the mean: the signal and sound speeds and
+the pressure acceleration, which the time step reads (it sees the faster of the two)."""
 
 
 @njit(cache=True, inline="always")
@@ -119,10 +122,10 @@ def nearby(fields, status, i, grid, cell_start, order, taken, crowded, reach, fo
 def absorb(fields, i, j):
     """Column i takes column j: every field becomes the volume-weighted mean of the two,
     except the volume (the sum), the id (i's), the split generation (a merge undoes a
-    split: the smaller less one, at least 0), the signal and sound speeds and the pressure
-    acceleration (the larger: the time step sees the faster), the accelerations, averaged
-    without the slope gravity (:func:`settle` adds the new position's), and the
-    deformation gradient: the merged column is a new one, square (F = I)."""
+    split: the smaller less one, at least 0), the rows of ``TIME_STEP_ROWS`` (the larger),
+    the accelerations, averaged without the slope gravity (:func:`settle` adds the new
+    position's), and the deformation gradient: the merged column is a new one, square
+    (F = I)."""
     vi = fields[VOL, i]
     vj = fields[VOL, j]
     total = vi + vj
@@ -134,19 +137,16 @@ def absorb(fields, i, j):
                                          fields[ZX, j], fields[ZY, j])
     pid = fields[PID, i]
     generation = max(min(fields[GENERATION, i], fields[GENERATION, j]) - 1.0, 0.0)
-    signal = max(fields[SIGNAL, i], fields[SIGNAL, j])
-    sound = max(fields[CS, i], fields[CS, j])
-    pressure_accel = max(fields[PRESSURE_ACCEL, i], fields[PRESSURE_ACCEL, j])
     for r in range(N_FIELDS):
-        fields[r, i] = wi * fields[r, i] + wj * fields[r, j]
+        if r in TIME_STEP_ROWS:
+            fields[r, i] = max(fields[r, i], fields[r, j])
+        else:
+            fields[r, i] = wi * fields[r, i] + wj * fields[r, j]
     fields[AX, i] = wi * pax_i + wj * pax_j
     fields[AY, i] = wi * pay_i + wj * pay_j
     fields[VOL, i] = total
     fields[PID, i] = pid
     fields[GENERATION, i] = generation
-    fields[SIGNAL, i] = signal
-    fields[CS, i] = sound
-    fields[PRESSURE_ACCEL, i] = pressure_accel
     square_shape(fields, i)
 
 
