@@ -235,15 +235,17 @@ class Simulation:
                          else min(STEPS_PER_CALL, max_steps - taken))
                 if chunk <= 0:
                     break
-                rest = MOVING
-                if not stop_at_rest and self.at_rest:
-                    rest = rest_state(s.fields, s.status, s.n, self.physics, self.rheo_kind,
-                                      self.rheo)
-                    if rest == SETTLING:
-                        chunk = 1  # then look again
                 check_wall_clock(f"at t = {self.time:.6g} s (step {self.n_steps})")
                 t_before = self.time
-                with deferred_signals():  # the state changes only in here
+                # the state changes only in here, and the compiled calls that a process's
+                # first rest may still load or compile run here too
+                with deferred_signals():
+                    rest = MOVING
+                    if not stop_at_rest and self.at_rest:
+                        rest = rest_state(s.fields, s.status, s.n, self.physics,
+                                          self.rheo_kind, self.rheo)
+                        if rest == SETTLING:
+                            chunk = 1  # then look again
                     if rest == HELD:
                         rest_for(s.fields, s.status, s.n, self.rheo_kind, self.rheo,
                                  t_end - self.time)
