@@ -3,7 +3,9 @@ brute-force sum over all pairs written from the formulas (forms after eq. 50).""
 import math
 
 import numpy as np
+import pytest
 
+from landlab_sphflow.layout import SPLIT_GENERATIONS, SPLIT_VOLUME
 from landlab_sphflow.particles import (
     AX,
     AY,
@@ -13,6 +15,7 @@ from landlab_sphflow.particles import (
     FXY,
     FYX,
     FYY,
+    GENERATION,
     PF,
     PRESSURE_ACCEL,
     SIGNAL,
@@ -26,12 +29,14 @@ from landlab_sphflow.particles import (
     X,
     Y,
 )
+from landlab_sphflow.sph.deformation import advance_shapes, shape_selection
 from landlab_sphflow.sph.evaluation import (
     FLOW_ROWS,
     FLOW_ROWS_BY_CELL,
     find_pairs_and_depth,
     pair_forces,
 )
+from landlab_sphflow.sph.gradient import velocity_gradient
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import copy_rows_by_cell
 from landlab_sphflow.sph.rates import ARTIFICIAL_VISCOSITY, QUADRATIC_VISCOSITY
@@ -90,9 +95,9 @@ def brute_force(f, n):
     return ax, ay, pressure_accel, signal
 
 
-def random_forces_case(dt):
+def random_forces_case():
     """500 random particles, some wide (one-sided pairs), random velocities and flow rows:
-    the pair pass run over a step ``dt``. Returns the fields and n."""
+    the pair pass run on them. Returns the state, the binning's cells and n."""
     rng = np.random.default_rng(3)
     n = 500
     x = rng.uniform(0.0, 40.0, n)
@@ -116,12 +121,13 @@ def random_forces_case(dt):
     copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
     f[AX, :n] = 0.0
     f[AY, :n] = 0.0
-    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse, dt)
-    return f, n
+    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse)
+    return s, (cell_start, grid), n
 
 
 def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
-    f, n = random_forces_case(0.0)
+    s, _, n = random_forces_case()
+    f = s.fields
     ax, ay, pressure_accel, signal = brute_force(f, n)
     scale = np.abs(np.concatenate([ax, ay])).max()
     np.testing.assert_allclose(f[AX, :n], ax, rtol=1e-10, atol=1e-12 * scale)
@@ -133,14 +139,30 @@ def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
     assert np.all(f[SIGNAL, :n] <= signal * (1.0 + 1e-12) + SIGNAL_TICK), "more than a tick up"
 
 
-def test_the_deformation_gradient_follows_the_velocity_gradient():
-    """Over a step dt from F = I the pass gives F = (I + dt L) / sqrt(det), with L = grad v
-    = (1/h_I) sum_J V_J (v_J - v_I) (x) grad W_IJ summed over all pairs (1e-10)."""
+@pytest.mark.parametrize("tracked", ["all", "some"])
+def test_the_deformation_gradient_follows_the_velocity_gradient(tracked):
+    """Over a step dt from F = I the shape pass gives F = (I + dt L) / sqrt(det), with L =
+    grad v = (1/h_I) sum_J V_J (v_J - v_I) (x) grad W_IJ summed over all pairs (1e-10), for
+    the particles that may split (all, or those of at least the split-back volume); the
+    others keep F = I exactly."""
     dt = 1e-3
-    f, n = random_forces_case(dt)
+    s, cells, n = random_forces_case()
+    f = s.fields
+    law = np.zeros(12)
+    law[SPLIT_GENERATIONS] = 6.0
+    law[SPLIT_VOLUME] = 0.0 if tracked == "all" else 1.2
+    f[GENERATION, :n] = np.where(np.arange(n) % 11 == 0, 6.0, 0.0)  # no splits left
+    velocity_gradient(n, f, s.by_cell, s.status, cells, (s.reverse_start, s.reverse),
+                      shape_selection(law))
+    advance_shapes(f, s.status, n, law, dt)
+    may_split = (f[VOL, :n] >= law[SPLIT_VOLUME]) & (f[GENERATION, :n] < 6.0)
+    assert may_split.any() and not may_split.all()
+    identity = np.array([1.0, 0.0, 0.0, 1.0])[:, None]
+    np.testing.assert_array_equal(f[[FXX, FXY, FYX, FYY]][:, :n][:, ~may_split],
+                                  np.broadcast_to(identity, (4, (~may_split).sum())))
     x, y, vx, vy = f[X, :n], f[Y, :n], f[VX, :n], f[VY, :n]
     ell, h, vol = f[ELL, :n], f[H, :n], f[VOL, :n]
-    for i in range(0, n, 7):
+    for i in np.flatnonzero(may_split)[::7]:
         dx = x[i] - x
         dy = y[i] - y
         r = np.hypot(dx, dy)

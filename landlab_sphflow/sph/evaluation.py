@@ -2,9 +2,10 @@
 
 Mirror ghosts at walls, the pair search with the SPH depth (form after eq. 50), the terrain
 terms (normal gravity, slope gravity, the pore-pressure cap) and the pair forces (pressure,
-artificial viscosity; forms after eq. 50), then the Bingham in-plane stress (eq. 22) over
-the step (:mod:`.viscous`). :func:`evaluate_rates` runs them in order; the integrator
-calls it once a step.
+artificial viscosity; forms after eq. 50), the shapes of the columns that may split
+(:mod:`.deformation`), then the Bingham in-plane stress (eq. 22) over the step
+(:mod:`.viscous`). :func:`evaluate_rates` runs them in order; the integrator calls it once
+a step.
 """
 import math
 
@@ -49,8 +50,9 @@ from ..particles import (
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import make_ghosts, sync_ghosts
-from .deformation import deform
+from .deformation import advance_shapes, shape_selection
 from .depth import depth_and_partners, relist_outgrown, reverse_depth
+from .gradient import velocity_gradient
 from .kernels import SUPPORT, kernel_constants, kernel_w
 from .neighbours import (
     bin_particles,
@@ -71,8 +73,8 @@ from .rates import (
     separation,
     signal_speed,
     slope_gravity,
+    softened_square,
     symmetric_gradient_factor,
-    viscosity_denominator,
     wave_speed,
 )
 from .simd import (
@@ -136,13 +138,12 @@ def reverse_depth_and_terrain(fields, status, n, reverse_start, reverse, surface
 
 @njit(cache=True, inline="always")
 def pair_acceleration(offset, dv, side_i, side_j, v_j):
-    """Acceleration of I from its pair with J: the pressure's and the artificial
-    viscosity's (before :func:`~landlab_sphflow.sph.rates.held_on_surface`), their signal
-    speed and the gradient factor g of the pair's kernel (grad W_IJ = g x_IJ). ``offset`` =
-    (x_IJ, y_IJ, r**2), ``dv`` = v_IJ; ``side_i``, ``side_j`` = (1/support, gradient
-    factor, ell, c, p/h**2, h) of each particle (the kernel constants:
-    :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``v_j`` = V_J. Returns
-    ``(pressure_x, pressure_y, viscosity_x, viscosity_y, signal, g)``. Branch-free."""
+    """Acceleration of I from its pair with J, the pressure's and the artificial
+    viscosity's (before :func:`~landlab_sphflow.sph.rates.held_on_surface`), and their
+    signal speed. ``offset`` = (x_IJ, y_IJ, r**2), ``dv`` = v_IJ; ``side_i``, ``side_j`` =
+    (1/support, gradient factor, ell, c, p/h**2, h) of each particle (the kernel
+    constants: :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``v_j`` = V_J.
+    Returns ``(pressure_x, pressure_y, viscosity_x, viscosity_y, signal)``. Branch-free."""
     dx, dy, r2 = offset
     dvx, dvy = dv
     inv_support_i, gradient_norm_i, ell_i, c_i, p_i, h_i = side_i
@@ -157,14 +158,15 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
                                   gradient_norm_j)
     vr = dvx * dx + dvy * dy
     h_mean = 0.5 * (h_i + h_j)
-    denominator = viscosity_denominator(r2, ell, h_mean)
-    inv_both = 1.0 / (denominator * r)  # one division for the viscosity and the signal speed
+    softened = softened_square(r2, ell)
+    # the pair's one division: 1/r, 1/h_IJ and the viscosity's 1/(softened h_IJ) from it
+    inv_all = 1.0 / (softened * h_mean * r)
+    inv_r = softened * h_mean * inv_all
     pressure = pressure_pair(p_i, p_j, v_j) * g
-    inv_r = denominator * inv_both
-    viscosity = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), h_mean, r * inv_both,
-                                          inv_r, v_j) * g
+    viscosity = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), softened * r * inv_all,
+                                          r * inv_all, inv_r, v_j) * g
     return (pressure * dx, pressure * dy, viscosity * dx, viscosity * dy,
-            signal_speed(c_i, c_j, vr, inv_r, ell), g)
+            signal_speed(c_i, c_j, vr, inv_r, ell))
 
 
 @njit(cache=True, inline="always")
@@ -178,11 +180,11 @@ def particle_side(fields, i):
 
 @njit(cache=True, inline="always")
 def own_forces_run(run, lengths, fields, i, reach2):
-    """Pair accelerations of particle i (pressure, then viscosity), its largest signal speed
-    (in ticks, see :func:`~landlab_sphflow.sph.simd.signal_ticks`) and its sum of V_J (v_I
-    - v_J) (x) (x_IJ g) (see :func:`~landlab_sphflow.sph.deformation.deform`) over one run of
+    """Pair accelerations of particle i (pressure, then viscosity) and its largest signal
+    speed (in ticks, see :func:`~landlab_sphflow.sph.simd.signal_ticks`) over one run of
     cell-ordered candidates within its support (branch-free, so in SIMD lanes). ``run`` =
-    their (x, y, v_x, v_y, c, p/h**2, h, V), ``lengths`` = their (ell, 1/support, gradient factor).
+    their (x, y, v_x, v_y, c, p/h**2, h, V), ``lengths`` = their (ell, 1/support, gradient
+    factor).
 
     ``lengths`` None: every candidate of the run shares the smoothing length of I (see
     :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`), so each pair's kernel
@@ -201,11 +203,7 @@ def own_forces_run(run, lengths, fields, i, reach2):
     ay = 0.0
     bx = 0.0
     by = 0.0
-    signal = 0
-    gxx = 0.0
-    gxy = 0.0
-    gyx = 0.0
-    gyy = 0.0
+    signal = np.int32(0)
     for k in range(len(x)):
         if lengths is None:
             side_k = (inv_support_i, gradient_norm_i, ell_i, c[k], p[k], h[k])
@@ -214,8 +212,8 @@ def own_forces_run(run, lengths, fields, i, reach2):
         offset = separation(x_i, y_i, x[k], y[k])
         dvx = vx_i - vx[k]
         dvy = vy_i - vy[k]
-        px, py, qx, qy, pair_signal, g = pair_acceleration(offset, (dvx, dvy), side_i,
-                                                           side_k, vol[k])
+        px, py, qx, qy, pair_signal = pair_acceleration(offset, (dvx, dvy), side_i, side_k,
+                                                        vol[k])
         inside = 1.0 if offset[2] < reach2 else 0.0  # a factor: a select would need nsz
         ax += inside * px
         ay += inside * py
@@ -223,18 +221,12 @@ def own_forces_run(run, lengths, fields, i, reach2):
         by += inside * qy
         ticks = signal_ticks(inside * pair_signal)
         signal = ticks if ticks > signal else signal
-        weight = inside * vol[k] * g
-        gxx += weight * dvx * offset[0]
-        gxy += weight * dvx * offset[1]
-        gyx += weight * dvy * offset[0]
-        gyy += weight * dvy * offset[1]
-    return ax, ay, bx, by, signal, gxx, gxy, gyx, gyy
+    return ax, ay, bx, by, signal
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
-def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse, dt):
-    """Add the pair terms (pressure, artificial viscosity) to the accelerations, and
-    advance the deformation gradients over the step ``dt`` just taken (none at 0).
+def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse):
+    """Add the pair terms (pressure, artificial viscosity) to the accelerations.
 
     The viscosity is a horizontal force on a particle held on the surface, so it moves the
     particle by M^-1 of it (:func:`~landlab_sphflow.sph.rates.held_on_surface`) and its
@@ -258,11 +250,7 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
         ay = 0.0
         bx = 0.0
         by = 0.0
-        signal = 0
-        sxx = 0.0
-        sxy = 0.0
-        syx = 0.0
-        syy = 0.0
+        signal = np.int32(0)
         reach = SUPPORT * fields[ELL, i]
         row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i], reach,
                                                        grid)
@@ -275,46 +263,34 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
             run = (cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], ccs[lo:hi], cpf[lo:hi],
                    ch[lo:hi], cvol[lo:hi])
             if shares_smoothing_length(cell, changes, a, b, fields[ELL, i]):
-                px, py, qx, qy, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
-                    run, None, fields, i, reach * reach)
+                px, py, qx, qy, run_signal = own_forces_run(run, None, fields, i,
+                                                            reach * reach)
             else:
-                px, py, qx, qy, run_signal, rxx, rxy, ryx, ryy = own_forces_run(
+                px, py, qx, qy, run_signal = own_forces_run(
                     run, (cell[lo:hi], cinvs[lo:hi], cgnorm[lo:hi]), fields, i, reach * reach)
             ax += px
             ay += py
             bx += qx
             by += qy
             signal = max(signal, run_signal)
-            sxx += rxx
-            sxy += rxy
-            syx += ryx
-            syy += ryy
         side_i = particle_side(fields, i)
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
             offset = separation(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j])
             dvx = fields[VX, i] - fields[VX, j]
             dvy = fields[VY, i] - fields[VY, j]
-            px, py, qx, qy, pair_signal, g = pair_acceleration(
+            px, py, qx, qy, pair_signal = pair_acceleration(
                 offset, (dvx, dvy), side_i, particle_side(fields, j), fields[VOL, j])
             ax += px
             ay += py
             bx += qx
             by += qy
             signal = max(signal, signal_ticks(pair_signal))
-            weight = fields[VOL, j] * g
-            sxx += weight * dvx * offset[0]
-            sxy += weight * dvx * offset[1]
-            syx += weight * dvy * offset[0]
-            syy += weight * dvy * offset[1]
         bx, by = held_on_surface(bx, by, fields[ZX, i], fields[ZY, i])
         fields[PRESSURE_ACCEL, i] = math.sqrt(ax * ax + ay * ay)
         fields[AX, i] += ax + bx
         fields[AY, i] += ay + by
         fields[SIGNAL, i] = signal * SIGNAL_TICK
-        if dt > 0.0:
-            inv_h = -dt / fields[H, i]  # dt L = -(dt / h_I) times the sums
-            deform(fields, i, (inv_h * sxx, inv_h * sxy, inv_h * syx, inv_h * syy))
 
 
 @njit(cache=True)
@@ -361,7 +337,9 @@ def find_pairs_and_depth(particles, n, n_total, lists):
 @njit(cache=True)
 def evaluate_rates(particles, n, lists, terrain, parameters, stress_dt):
     """All rates at the current positions (accelerations, depths, signal speeds), then the
-    in-plane stress's change of the velocities over ``stress_dt``.
+    change over the step ``stress_dt`` just drifted of the shapes of the columns that may
+    split (:func:`~landlab_sphflow.sph.deformation.advance_shapes`) and of the velocities
+    by the in-plane stress.
 
     The arguments are the named structures of :mod:`~landlab_sphflow.layout`.
     ``parameters.stress`` is the rheology's parameters if it has an in-plane stress (Bingham
@@ -392,7 +370,11 @@ def evaluate_rates(particles, n, lists, terrain, parameters, stress_dt):
     copy_rows_by_cell(fields, particles.order, cell_start[-1], particles.by_cell, FLOW_ROWS,
                       FLOW_ROWS_BY_CELL)
     pair_forces(fields, particles.by_cell, status, n, cell_start, grid, lists.reverse_start,
-                lists.reverse, stress_dt)
+                lists.reverse)
+    if stress_dt > 0.0:
+        velocity_gradient(n, fields, particles.by_cell, status, cells,
+                          (lists.reverse_start, lists.reverse), shape_selection(parameters.law))
+        advance_shapes(fields, status, n, parameters.law, stress_dt)
     stress_update(particles, n, n_total, cells, lists, parameters.stress, physics[RHO],
                   stress_dt)
     return lists

@@ -190,6 +190,15 @@ def list_by_band(bands, n_bands):
     return band_start, entries
 
 
+@njit(cache=True, inline="always")
+def interleaved_band(p, n_bands):
+    """The band a parallel loop's iteration ``p`` scatters: the even bands first, then the
+    odd ones, so that neighbouring bands, which a flow fills alike, go to different
+    threads (a parallel loop gives each thread a contiguous range of iterations)."""
+    half = (n_bands + 1) // 2
+    return 2 * p if p < half else 2 * (p - half) + 1
+
+
 @njit(cache=True)
 def spread_band(fields, wide, kind, geometry, shares, band, band_start, entries, volume,
                 momentum):
@@ -234,9 +243,6 @@ def spread_wide(fields, wide, kind, geometry, volume, momentum):
                     min((chunk + 1) * per_chunk, m), offsets, weights, scale, bands)
     n_bands = (kind.shape[0] + BAND_ROWS - 1) // BAND_ROWS
     band_start, entries = list_by_band(bands, n_bands)
-    half = (n_bands + 1) // 2
     for p in prange(n_bands):
-        # even bands first, then odd ones: neighbouring bands go to different threads
         spread_band(fields, wide, kind, geometry, (scale, offsets, weights),
-                    2 * p if p < half else 2 * (p - half) + 1, band_start, entries, volume,
-                    momentum)
+                    interleaved_band(p, n_bands), band_start, entries, volume, momentum)

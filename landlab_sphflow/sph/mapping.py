@@ -8,9 +8,10 @@ weights); a wider one, in a thin sheet whose particles lie further apart than th
 to the nodes within its kernel (up to four cells), so the field stays continuous (the two
 spread alike where they meet: a standard deviation of 0.5 and 0.53 cells). Speed at a node is the
 volume-weighted mean particle speed along the basal surface. Only the window of nodes
-around the particles is visited, so the cost follows the flow, not the raster. The kernel
-scatter of the wider particles is :mod:`.kernel_scatter`; the result does not depend on
-threads.
+around the particles is visited, so the cost follows the flow, not the raster. Both
+scatters run in parallel over bands of node rows, each node summing its particles in
+index order (the narrow ones here, :func:`spread_narrow`, then the wider ones,
+:mod:`.kernel_scatter`), so the result does not depend on the threads.
 """
 import math
 
@@ -20,7 +21,14 @@ from numba import njit, prange
 from ..layout import COL_HI, COL_LO, DX, DY, ROW_HI, ROW_LO, X0, Y0
 from ..particles import REMOVED, RESTING, VOL, VX, VY, ZX, ZY, H, X, Y
 from ..terrain import WALL
-from .kernel_scatter import MAX_FOOTPRINT, own_cell_node, spread_wide
+from .kernel_scatter import (
+    BAND_ROWS,
+    MAX_FOOTPRINT,
+    interleaved_band,
+    list_by_band,
+    own_cell_node,
+    spread_wide,
+)
 from .kernels import SUPPORT
 from .rates import surface_speed
 
@@ -41,30 +49,41 @@ def quadratic_weights(f):
 
 
 @njit(cache=True, inline="always")
-def spread_quadratic(fields, i, kind, geometry, value, volume, momentum):
-    """Add particle i's volume (and volume x ``value``) to the nine nodes around its own.
+def quadratic_node(fields, i, kind, geometry):
+    """Particle i's nearest node ``(row, col)`` and the quadratic B-spline weights of the
+    rows and columns around it (:func:`quadratic_weights`). A live particle lies in the
+    cell of an active node, never on the grid's perimeter, so the nine nodes exist; the
+    clamp only keeps memory safe."""
+    n_rows, n_cols = kind.shape
+    col, wx = quadratic_weights((fields[X, i] - geometry[X0]) / geometry[DX])
+    row, wy = quadratic_weights((fields[Y, i] - geometry[Y0]) / geometry[DY])
+    return min(max(row, 1), n_rows - 2), min(max(col, 1), n_cols - 2), wy, wx
+
+
+@njit(cache=True, inline="always")
+def spread_quadratic(fields, i, kind, geometry, rows, volume, momentum):
+    """Add particle i's volume (and volume x its speed along the surface) to those of the
+    nine nodes around its own that lie in rows ``rows`` = ``(first, last)``.
 
     Weights are the products of quadratic B-splines in x and y (a continuous first
     derivative, so a flow whose particles lie on a lattice that does not fit the nodes'
     maps smooth: the bilinear weights' kink left a ripple of several per cent),
-    renormalised over the nodes that are not walls. A live particle lies in the cell of
-    an active node, never on the grid's perimeter, so the nine nodes exist; the clamp only
-    keeps memory safe. Should all nine be walls, the nearest node takes it all.
+    renormalised over the nodes that are not walls (over all nine, whichever rows are
+    added). Should all nine be walls, the nearest node takes it all.
     """
-    n_rows, n_cols = kind.shape
-    col, wx = quadratic_weights((fields[X, i] - geometry[X0]) / geometry[DX])
-    row, wy = quadratic_weights((fields[Y, i] - geometry[Y0]) / geometry[DY])
-    col = min(max(col, 1), n_cols - 2)
-    row = min(max(row, 1), n_rows - 2)
+    n_cols = kind.shape[1]
+    row, col, wy, wx = quadratic_node(fields, i, kind, geometry)
+    value = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
     total = 0.0
     for a in range(3):
         for b in range(3):
             total += wy[a] * wx[b] if kind[row - 1 + a, col - 1 + b] != WALL else 0.0
     if total <= 0.0:
-        own_cell_node(fields, i, kind, geometry, value, volume, momentum)
+        if rows[0] <= row <= rows[1]:
+            own_cell_node(fields, i, kind, geometry, value, volume, momentum)
         return
     scale = fields[VOL, i] / total
-    for a in range(3):
+    for a in range(max(rows[0] - row + 1, 0), min(rows[1] - row + 1, 2) + 1):
         node = (row - 1 + a) * n_cols + col - 1
         for b in range(3):
             share = scale * wy[a] * wx[b] if kind[row - 1 + a, col - 1 + b] != WALL else 0.0
@@ -73,21 +92,59 @@ def spread_quadratic(fields, i, kind, geometry, value, volume, momentum):
 
 
 @njit(cache=True)
+def spread_narrow_band(fields, narrow, kind, geometry, band, band_start, entries, volume,
+                       momentum):
+    """Add the particles listed for band ``band`` to its rows, in list order."""
+    rows = (band * BAND_ROWS, band * BAND_ROWS + BAND_ROWS - 1)
+    for e in range(band_start[band], band_start[band + 1]):
+        spread_quadratic(fields, narrow[entries[e]], kind, geometry, rows, volume, momentum)
+
+
+@njit(cache=True)
+def narrow_bands(fields, narrow, kind, geometry):
+    """``[first, last]`` band (of ``kernel_scatter.BAND_ROWS`` rows of nodes) each particle
+    of ``narrow`` adds to, as the two rows of an array."""
+    bands = np.empty((2, len(narrow)), dtype=np.int64)
+    for k in range(len(narrow)):
+        row = quadratic_node(fields, narrow[k], kind, geometry)[0]
+        bands[0, k] = (row - 1) // BAND_ROWS
+        bands[1, k] = (row + 1) // BAND_ROWS
+    return bands
+
+
+@njit(cache=True, parallel=True)
+def spread_narrow(fields, narrow, kind, geometry, volume, momentum):
+    """Add the particles ``narrow`` (indices, ascending) to the nine nodes around their own
+    (:func:`spread_quadratic`), in parallel and with the sums of a serial scatter: the
+    rows of nodes are cut into bands of ``kernel_scatter.BAND_ROWS``, each band lists the
+    particles that reach it in index order and one thread adds them to its rows."""
+    n_bands = (kind.shape[0] + BAND_ROWS - 1) // BAND_ROWS
+    band_start, entries = list_by_band(narrow_bands(fields, narrow, kind, geometry), n_bands)
+    for p in prange(n_bands):
+        spread_narrow_band(fields, narrow, kind, geometry, interleaved_band(p, n_bands),
+                           band_start, entries, volume, momentum)
+
+
+@njit(cache=True)
 def map_volume(fields, status, n, kind, geometry, volume, momentum):
     """Add the volume and volume x speed of the particles not removed to node arrays (flat,
     length n_nodes).
 
-    A particle no wider than a cell goes to the nine nodes around its own; a wider one, in
-    a thin sheet, to the nodes within its kernel footprint (:func:`spread_wide`, after all the
-    narrow ones). Returns the window ``(row_lo, row_hi, col_lo, col_hi)`` of nodes that can
-    have been reached (empty, lo > hi, without particles).
+    A particle no wider than a cell goes to the nine nodes around its own
+    (:func:`spread_narrow`); a wider one, in a thin sheet, to the nodes within its kernel
+    footprint (:func:`spread_wide`, after all the narrow ones: each node sums the narrow
+    ones in index order, then the wide ones). Returns the window ``(row_lo, row_hi,
+    col_lo, col_hi)`` of nodes that can have been reached (empty, lo > hi, without
+    particles).
     """
     n_rows, n_cols = kind.shape
     x_lo = np.inf
     x_hi = -np.inf
     y_lo = np.inf
     y_hi = -np.inf
+    narrow = np.empty(n, dtype=np.int64)
     wide = np.empty(n, dtype=np.int64)
+    n_narrow = 0
     n_wide = 0
     for i in range(n):
         if status[i] == REMOVED:
@@ -97,11 +154,13 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum):
         y_lo = min(y_lo, fields[Y, i])
         y_hi = max(y_hi, fields[Y, i])
         if covers_one_cell(fields, i, geometry):
-            speed = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
-            spread_quadratic(fields, i, kind, geometry, speed, volume, momentum)
+            narrow[n_narrow] = i
+            n_narrow += 1
         else:
             wide[n_wide] = i
             n_wide += 1
+    if n_narrow > 0:
+        spread_narrow(fields, narrow[:n_narrow], kind, geometry, volume, momentum)
     if n_wide > 0:
         spread_wide(fields, wide[:n_wide], kind, geometry, volume, momentum)
     if x_lo > x_hi:

@@ -122,13 +122,14 @@ def pressure_pair(p_i, p_j, v_j):
 
 
 @njit(cache=True, inline="always")
-def viscosity_denominator(r2, ell, h_mean):
-    """(r**2 + 0.01 l**2) h_IJ, the denominator of the artificial viscosity's Pi_IJ."""
-    return (r2 + 0.01 * ell * ell) * h_mean
+def softened_square(r2, ell):
+    """r**2 + 0.01 l**2: the squared separation in the artificial viscosity's mu_IJ, kept
+    away from zero for close pairs."""
+    return r2 + 0.01 * ell * ell
 
 
 @njit(cache=True, inline="always")
-def artificial_viscosity_pair(vr, ell, c_mean, h_mean, inv_denominator, inv_r, v_j):
+def artificial_viscosity_pair(vr, ell, c_mean, inv_h_mean, inv_denominator, inv_r, v_j):
     """Monaghan's artificial viscosity for shocks, written for depth as density.
 
     Acts only on approaching pairs (``vr`` = v_IJ . x_IJ < 0): Pi_IJ = (-alpha c_IJ mu_IJ
@@ -136,7 +137,8 @@ def artificial_viscosity_pair(vr, ell, c_mean, h_mean, inv_denominator, inv_r, v
     min(vr, 0) / r the approach speed (Monaghan, 1992; the quadratic term on w as in his
     signal-velocity form of 1997, so that it stays bounded for close pairs, where mu_IJ
     grows to 5 w_IJ); contribution -V_J Pi_IJ grad W_IJ, returned as the factor of grad
-    W_IJ. ``inv_denominator`` is 1 / :func:`viscosity_denominator`, ``inv_r`` 1/r. The
+    W_IJ. ``inv_h_mean`` is 1/h_IJ, ``inv_denominator`` 1 / (:func:`softened_square` h_IJ),
+    ``inv_r`` 1/r (the pair loop has them from one division). The
     linear term spreads a bore over a few smoothing lengths; the quadratic one stops two
     flows that meet head-on at many times their wave speed, which the linear term alone
     lets pass through each other. Branch-free (zero for receding pairs through the min).
@@ -144,7 +146,7 @@ def artificial_viscosity_pair(vr, ell, c_mean, h_mean, inv_denominator, inv_r, v
     approach = min(vr, 0.0)
     w = approach * inv_r
     return v_j * (ARTIFICIAL_VISCOSITY * c_mean * ell * approach * inv_denominator
-                  - QUADRATIC_VISCOSITY * w * w / h_mean)
+                  - QUADRATIC_VISCOSITY * w * w * inv_h_mean)
 
 
 @njit(cache=True, inline="always")

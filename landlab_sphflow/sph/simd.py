@@ -10,6 +10,7 @@ is taken over integers (:func:`signal_ticks`): a float one would need ``nsz``.
 """
 import math
 
+import numpy as np
 from numba import njit
 
 PAIR_FASTMATH = {"reassoc", "arcp", "nnan"}
@@ -29,16 +30,22 @@ PAIR_ERROR_MODEL = "numpy"
 denominators are bounded away from it), which would keep them scalar."""
 
 
-SIGNAL_TICK = 2.0 ** -20
-"""Resolution (m/s) of the pair signal speeds' maximum: it is taken over whole ticks."""
+SIGNAL_TICK = 2.0 ** -16
+"""Resolution (m/s) of the pair signal speeds' maximum: it is taken over whole ticks (32-bit
+integers, so up to ``MAX_SIGNAL_TICKS`` of them: 32.8 km/s)."""
+MAX_SIGNAL_TICKS = float(2**31 - 1)
+"""The most ticks a signal speed counts; a faster pair (a speed no run reaches before the
+driver's speed limit ends it, :mod:`~landlab_sphflow.guards`) counts as this fast."""
 
 
 @njit(cache=True, inline="always")
 def signal_ticks(speed):
     """A non-negative signal speed as a whole number of ``SIGNAL_TICK``, rounded up (the
-    CFL step from it is never longer). An integer maximum vectorises without ``nsz``, a
-    float one does not."""
-    return int(speed * (1.0 / SIGNAL_TICK)) + 1
+    CFL step from it is never longer), as a 32-bit integer. An integer maximum vectorises
+    without ``nsz``, a float one does not; a 64-bit conversion and maximum would not
+    vectorise on AVX2 (no packed conversion to 64-bit integers), so each lane of them
+    took several scalar instructions."""
+    return np.int32(min(speed * (1.0 / SIGNAL_TICK) + 1.0, MAX_SIGNAL_TICKS))
 
 
 DEPTH_BLOCK = 8

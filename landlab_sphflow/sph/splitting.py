@@ -42,8 +42,6 @@ from ..layout import (
     HEAD,
     MAX_PARTICLES,
     SPLIT_AREA,
-    SPLIT_GENERATIONS,
-    SPLIT_VOLUME,
     G,
 )
 from ..particles import (
@@ -68,7 +66,7 @@ from ..particles import (
 )
 from ..terrain import WALL, sample_terrain
 from .boundaries import node_of
-from .deformation import halve_along, longest_axis
+from .deformation import halve_along, longest_axis, tracks_shape
 
 MAX_SPLIT_ASPECT = 4.0
 """A column's shape counts up to this aspect, its longest side squared over its area: one
@@ -90,8 +88,7 @@ def stretch(fields, status, i, law):
     over the split area, else 0 (it splits when this exceeds 1). The column covers A_I =
     V_I / h_I, its longest side is sqrt(aspect A_I) (:func:`cut_aspect`); a column that
     covers no more than one seeding cell never splits, however sheared."""
-    if (status[i] != FLOWING or fields[GENERATION, i] >= law[SPLIT_GENERATIONS]
-            or fields[VOL, i] < law[SPLIT_VOLUME]):
+    if status[i] != FLOWING or not tracks_shape(fields, i, law):
         return 0.0
     cells = fields[VOL, i] / (law[AREA] * fields[H, i])
     if cells <= 1.0:
