@@ -26,14 +26,13 @@ from numba import njit
 from throughput import case
 
 from landlab_sphflow.layout import SELF_DEPTH, Accumulators
-from landlab_sphflow.particles import ELL, GENERATION, REMOVED, VOL, X, Y
+from landlab_sphflow.particles import ELL, REMOVED, X, Y
 from landlab_sphflow.rheology import FRICTIONAL
 from landlab_sphflow.sph import evaluation as ev
 from landlab_sphflow.sph import integrator as eng
 from landlab_sphflow.sph.boundaries import apply_boundaries, make_ghosts
-from landlab_sphflow.sph.deformation import advance_shapes, shape_selection
+from landlab_sphflow.sph.deformation import tracks_shape
 from landlab_sphflow.sph.depth import depth_and_partners, relist_outgrown
-from landlab_sphflow.sph.gradient import velocity_gradient
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.mapping import observe
 from landlab_sphflow.sph.neighbours import (
@@ -106,13 +105,9 @@ def stages(sim):
 
     def forces():
         grid, cell_start = shared["cells"]
-        ev.pair_forces(f, s.by_cell, st, n, cell_start, grid, s.reverse_start, s.reverse)
-
-    def shapes():  # a zero step: the same work, F left as it is
-        grid, cell_start = shared["cells"]
-        velocity_gradient(n, f, s.by_cell, st, (cell_start, grid),
-                          (s.reverse_start, s.reverse), shape_selection(sim.law))
-        advance_shapes(f, st, n, sim.law, 0.0)
+        # a step of 1e-9 s: the shapes' sums are made, F hardly moves
+        ev.pair_forces(f, s.by_cell, st, n, (cell_start, grid), (s.reverse_start, s.reverse),
+                       (sim.law, 1e-9))
 
     return [
         ("kick and drift", lambda: eng.kick_and_drift(f, st, n, 0.0, sim.physics,
@@ -128,7 +123,6 @@ def stages(sim):
             sim.rheo_kind, sim.law[SELF_DEPTH])),
         ("copy v, c, p, h", copy_flow_rows),
         ("pair forces", forces),
-        ("shapes that may split", shapes),
         ("kick, ell, step, status", lambda: eng.finish_step(f, st, n, 0.0, sim.physics,
                                                             sim.rheo_kind, sim.rheo,
                                                             sim.law, t.geometry)),
@@ -163,10 +157,8 @@ def candidates_visited(x, y, ell, status, n, grid, cell_start, order):
 def shape_tracking(sim):
     """How many live particles may split, those whose shape each step advances."""
     s = sim.state
-    f = s.fields[:, :s.n]
-    least_volume, generation_cap = shape_selection(sim.law)
-    return int(np.count_nonzero((s.status[:s.n] != REMOVED) & (f[VOL] >= least_volume)
-                                & (f[GENERATION] < generation_cap)))
+    return sum(1 for i in range(s.n)
+               if s.status[i] != REMOVED and tracks_shape(s.fields, i, sim.law))
 
 
 def pair_counts(sim):

@@ -21,13 +21,13 @@ from numba import njit
 from landlab_sphflow.particles import N_FIELDS
 from landlab_sphflow.sph.depth import own_depth_run
 from landlab_sphflow.sph.evaluation import own_forces_run
-from landlab_sphflow.sph.gradient import own_gradient_run
 from landlab_sphflow.sph.simd import (
     DEPTH_BLOCK,
     FORCE_BLOCK,
     PAIR_ERROR_MODEL,
     PAIR_FASTMATH,
 )
+from landlab_sphflow.sph.viscous import own_gradient_run
 
 STRIDE = 37  # run starts, so that runs do not line up with cache lines the same way
 REPEATS = 200
@@ -55,10 +55,10 @@ def time_runs(kind, x, y, a_row, b_row, fields, run, repeats):
                                      (0.5, 0.3), 0.25)
                 acc += g[0] + g[3]
             else:
-                px, py, _, _, s = own_forces_run(
+                px, py, _, _, s, _ = own_forces_run(
                     (x[a:b], y[a:b], a_row[a:b], a_row[a:b], a_row[a:b], b_row[a:b],
                      a_row[a:b], a_row[a:b]),
-                    (b_row[a:b], b_row[a:b], a_row[a:b]), fields, 0, 0.25)
+                    (b_row[a:b], b_row[a:b], a_row[a:b]), fields, 0, 0.25, None)
                 acc += px + s
     return acc
 

@@ -29,14 +29,12 @@ from landlab_sphflow.particles import (
     X,
     Y,
 )
-from landlab_sphflow.sph.deformation import advance_shapes, shape_selection
 from landlab_sphflow.sph.evaluation import (
     FLOW_ROWS,
     FLOW_ROWS_BY_CELL,
     find_pairs_and_depth,
     pair_forces,
 )
-from landlab_sphflow.sph.gradient import velocity_gradient
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import copy_rows_by_cell
 from landlab_sphflow.sph.rates import ARTIFICIAL_VISCOSITY, QUADRATIC_VISCOSITY
@@ -95,9 +93,11 @@ def brute_force(f, n):
     return ax, ay, pressure_accel, signal
 
 
-def random_forces_case():
-    """500 random particles, some wide (one-sided pairs), random velocities and flow rows:
-    the pair pass run on them. Returns the state, the binning's cells and n."""
+def random_forces_case(dt=0.0, law=None):
+    """500 random particles, some wide (one-sided pairs), random velocities and flow rows,
+    every 11th with no splits left: the pair pass run on them over a step ``dt`` with the
+    ``law`` (which particles track their shape; splitting on by default). Returns the
+    fields and n."""
     rng = np.random.default_rng(3)
     n = 500
     x = rng.uniform(0.0, 40.0, n)
@@ -121,13 +121,17 @@ def random_forces_case():
     copy_rows_by_cell(f, s.order, cell_start[-1], s.by_cell, FLOW_ROWS, FLOW_ROWS_BY_CELL)
     f[AX, :n] = 0.0
     f[AY, :n] = 0.0
-    pair_forces(f, s.by_cell, s.status, n, cell_start, grid, s.reverse_start, s.reverse)
-    return s, (cell_start, grid), n
+    f[GENERATION, :n] = np.where(np.arange(n) % 11 == 0, 6.0, 0.0)
+    if law is None:
+        law = np.zeros(12)
+        law[SPLIT_GENERATIONS] = 6.0
+    pair_forces(f, s.by_cell, s.status, n, (cell_start, grid), (s.reverse_start, s.reverse),
+                (law, dt))
+    return f, n
 
 
 def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
-    s, _, n = random_forces_case()
-    f = s.fields
+    f, n = random_forces_case()
     ax, ay, pressure_accel, signal = brute_force(f, n)
     scale = np.abs(np.concatenate([ax, ay])).max()
     np.testing.assert_allclose(f[AX, :n], ax, rtol=1e-10, atol=1e-12 * scale)
@@ -141,20 +145,15 @@ def test_pair_forces_match_a_brute_force_sum_over_all_pairs():
 
 @pytest.mark.parametrize("tracked", ["all", "some"])
 def test_the_deformation_gradient_follows_the_velocity_gradient(tracked):
-    """Over a step dt from F = I the shape pass gives F = (I + dt L) / sqrt(det), with L =
-    grad v = (1/h_I) sum_J V_J (v_J - v_I) (x) grad W_IJ summed over all pairs (1e-10), for
-    the particles that may split (all, or those of at least the split-back volume); the
-    others keep F = I exactly."""
+    """Over a step dt from F = I the pass gives F = (I + dt L) / sqrt(det), with L = grad v
+    = (1/h_I) sum_J V_J (v_J - v_I) (x) grad W_IJ summed over all pairs (1e-10), for the
+    particles that may split (splits left; all of them with splitting on, else those of
+    at least the split-back volume); the others keep F = I exactly."""
     dt = 1e-3
-    s, cells, n = random_forces_case()
-    f = s.fields
     law = np.zeros(12)
     law[SPLIT_GENERATIONS] = 6.0
     law[SPLIT_VOLUME] = 0.0 if tracked == "all" else 1.2
-    f[GENERATION, :n] = np.where(np.arange(n) % 11 == 0, 6.0, 0.0)  # no splits left
-    velocity_gradient(n, f, s.by_cell, s.status, cells, (s.reverse_start, s.reverse),
-                      shape_selection(law))
-    advance_shapes(f, s.status, n, law, dt)
+    f, n = random_forces_case(dt, law)
     may_split = (f[VOL, :n] >= law[SPLIT_VOLUME]) & (f[GENERATION, :n] < 6.0)
     assert may_split.any() and not may_split.all()
     identity = np.array([1.0, 0.0, 0.0, 1.0])[:, None]

@@ -2,18 +2,17 @@
 
 F is the identity when a particle is seeded, made by a split or merged, and is kept at a
 unit determinant (the column's area is V / h): it says only how the column has been
-stretched and turned. Each step advances it with the SPH velocity gradient
-(:func:`advance_shapes`), for the particles that may split only
-(:func:`tracks_shape`: the others never read it), and :mod:`.splitting` cuts a column
-across its longest axis (:func:`longest_axis`, :func:`halve_along`).
+stretched and turned. The force pass advances it with the SPH velocity gradient
+(:func:`deform`), for the particles that may split only (:func:`tracks_shape`: the others
+never read it), and :mod:`.splitting` cuts a column across its longest axis
+(:func:`longest_axis`, :func:`halve_along`).
 """
 import math
 
-from numba import njit, prange
+from numba import njit
 
 from ..layout import SPLIT_GENERATIONS, SPLIT_VOLUME
-from ..particles import DUDX, DUDY, DVDX, DVDY, FXX, FXY, FYX, FYY, REMOVED
-from .gradient import selected
+from ..particles import FXX, FXY, FYX, FYY, GENERATION, VOL
 
 
 @njit(cache=True, inline="always")
@@ -59,30 +58,12 @@ def deform(fields, i, dt_gradient):
 
 
 @njit(cache=True, inline="always")
-def shape_selection(law):
-    """The particles whose shape is tracked, as the velocity gradient's selection
-    (:func:`~landlab_sphflow.sph.gradient.velocity_gradient`): ``(least volume,
-    generation cap)`` of :func:`tracks_shape`."""
-    return law[SPLIT_VOLUME], law[SPLIT_GENERATIONS]
-
-
-@njit(cache=True, inline="always")
 def tracks_shape(fields, i, law):
     """True if particle i may split (:mod:`.splitting`): its line has splits left and its
     volume is at least ``law[SPLIT_VOLUME]`` (every particle when splitting is on, else
-    the merged ones, which may split back). Only these have their shape advanced."""
-    return selected(fields, i, shape_selection(law))
-
-
-@njit(cache=True, parallel=True)
-def advance_shapes(fields, status, n, law, dt):
-    """F_I <- (I + dt L_I) F_I (:func:`deform`) for the particles that track their shape,
-    with L_I the velocity gradient in rows ``DUDX`` .. ``DVDY`` (summed for them by
-    :func:`~landlab_sphflow.sph.gradient.velocity_gradient` with :func:`shape_selection`)."""
-    for i in prange(n):
-        if status[i] != REMOVED and tracks_shape(fields, i, law):
-            deform(fields, i, (dt * fields[DUDX, i], dt * fields[DUDY, i],
-                               dt * fields[DVDX, i], dt * fields[DVDY, i]))
+    those holding a merged volume, which may split back). Only these have their shape
+    advanced (the force pass sums their velocity gradient)."""
+    return fields[GENERATION, i] < law[SPLIT_GENERATIONS] and fields[VOL, i] >= law[SPLIT_VOLUME]
 
 
 @njit(cache=True, inline="always")

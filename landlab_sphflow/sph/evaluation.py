@@ -2,7 +2,7 @@
 
 Mirror ghosts at walls, the pair search with the SPH depth (form after eq. 50), the terrain
 terms (normal gravity, slope gravity, the pore-pressure cap) and the pair forces (pressure,
-artificial viscosity; forms after eq. 50), the shapes of the columns that may split
+artificial viscosity; forms after eq. 50) with the shapes of the columns that may split
 (:mod:`.deformation`), then the Bingham in-plane stress (eq. 22) over the step
 (:mod:`.viscous`). :func:`evaluate_rates` runs them in order; the integrator calls it once
 a step.
@@ -50,9 +50,8 @@ from ..particles import (
 from ..rheology import FRICTIONAL
 from ..terrain import sample_terrain
 from .boundaries import make_ghosts, sync_ghosts
-from .deformation import advance_shapes, shape_selection
+from .deformation import deform, tracks_shape
 from .depth import depth_and_partners, relist_outgrown, reverse_depth
-from .gradient import velocity_gradient
 from .kernels import SUPPORT, kernel_constants, kernel_w
 from .neighbours import (
     bin_particles,
@@ -143,7 +142,8 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
     signal speed. ``offset`` = (x_IJ, y_IJ, r**2), ``dv`` = v_IJ; ``side_i``, ``side_j`` =
     (1/support, gradient factor, ell, c, p/h**2, h) of each particle (the kernel
     constants: :func:`~landlab_sphflow.sph.kernels.kernel_constants`); ``v_j`` = V_J.
-    Returns ``(pressure_x, pressure_y, viscosity_x, viscosity_y, signal)``. Branch-free."""
+    Returns ``(pressure_x, pressure_y, viscosity_x, viscosity_y, signal, g)``, g the
+    gradient factor of the pair's kernel (grad W_IJ = g x_IJ). Branch-free."""
     dx, dy, r2 = offset
     dvx, dvy = dv
     inv_support_i, gradient_norm_i, ell_i, c_i, p_i, h_i = side_i
@@ -166,7 +166,7 @@ def pair_acceleration(offset, dv, side_i, side_j, v_j):
     viscosity = artificial_viscosity_pair(vr, ell, 0.5 * (c_i + c_j), softened * r * inv_all,
                                           r * inv_all, inv_r, v_j) * g
     return (pressure * dx, pressure * dy, viscosity * dx, viscosity * dy,
-            signal_speed(c_i, c_j, vr, inv_r, ell))
+            signal_speed(c_i, c_j, vr, inv_r, ell), g)
 
 
 @njit(cache=True, inline="always")
@@ -179,18 +179,21 @@ def particle_side(fields, i):
 
 
 @njit(cache=True, inline="always")
-def own_forces_run(run, lengths, fields, i, reach2):
+def own_forces_run(run, lengths, fields, i, reach2, gradient):
     """Pair accelerations of particle i (pressure, then viscosity) and its largest signal
     speed (in ticks, see :func:`~landlab_sphflow.sph.simd.signal_ticks`) over one run of
-    cell-ordered candidates within its support (branch-free, so in SIMD lanes). ``run`` =
-    their (x, y, v_x, v_y, c, p/h**2, h, V), ``lengths`` = their (ell, 1/support, gradient
-    factor).
+    cell-ordered candidates within its support (branch-free, so in SIMD lanes), and with
+    ``gradient`` True its sum of V_J (v_I - v_J) (x) (x_IJ g) (the velocity gradient, see
+    :func:`~landlab_sphflow.sph.deformation.deform`; zeros with ``gradient`` None).
+    ``run`` = their (x, y, v_x, v_y, c, p/h**2, h, V), ``lengths`` = their (ell,
+    1/support, gradient factor).
 
     ``lengths`` None: every candidate of the run shares the smoothing length of I (see
     :func:`~landlab_sphflow.sph.neighbours.shares_smoothing_length`), so each pair's kernel
     is I's own: its constants are not read, and the symmetrised gradient needs one kernel
-    (the same values, bit for bit; the branch is pruned at compile time, so this is a
-    second loop).
+    (the same values, bit for bit). Both branches on None are pruned at compile time: four
+    loops, the sums of the velocity gradient only in those of the particles that track
+    their shape (a few, with splitting off).
     """
     x, y, vx, vy, c, p, h, vol = run
     x_i = fields[X, i]
@@ -204,6 +207,10 @@ def own_forces_run(run, lengths, fields, i, reach2):
     bx = 0.0
     by = 0.0
     signal = np.int32(0)
+    gxx = 0.0
+    gxy = 0.0
+    gyx = 0.0
+    gyy = 0.0
     for k in range(len(x)):
         if lengths is None:
             side_k = (inv_support_i, gradient_norm_i, ell_i, c[k], p[k], h[k])
@@ -212,8 +219,8 @@ def own_forces_run(run, lengths, fields, i, reach2):
         offset = separation(x_i, y_i, x[k], y[k])
         dvx = vx_i - vx[k]
         dvy = vy_i - vy[k]
-        px, py, qx, qy, pair_signal = pair_acceleration(offset, (dvx, dvy), side_i, side_k,
-                                                        vol[k])
+        px, py, qx, qy, pair_signal, g = pair_acceleration(offset, (dvx, dvy), side_i,
+                                                           side_k, vol[k])
         inside = 1.0 if offset[2] < reach2 else 0.0  # a factor: a select would need nsz
         ax += inside * px
         ay += inside * py
@@ -221,23 +228,38 @@ def own_forces_run(run, lengths, fields, i, reach2):
         by += inside * qy
         ticks = signal_ticks(inside * pair_signal)
         signal = ticks if ticks > signal else signal
-    return ax, ay, bx, by, signal
+        if gradient is not None:
+            weight = inside * vol[k] * g
+            gxx += weight * dvx * offset[0]
+            gxy += weight * dvx * offset[1]
+            gyx += weight * dvy * offset[0]
+            gyy += weight * dvy * offset[1]
+    return ax, ay, bx, by, signal, (gxx, gxy, gyx, gyy)
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH, error_model=PAIR_ERROR_MODEL)
-def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, reverse):
-    """Add the pair terms (pressure, artificial viscosity) to the accelerations.
+def pair_forces(fields, by_cell, status, n, cells, reverse_lists, shapes):
+    """Add the pair terms (pressure, artificial viscosity) to the accelerations, and
+    advance the shapes of the columns that may split over the step just taken.
 
     The viscosity is a horizontal force on a particle held on the surface, so it moves the
     particle by M^-1 of it (:func:`~landlab_sphflow.sph.rates.held_on_surface`) and its
     work, f . v, is a pair's loss whatever the slopes under the two. The pressure is
     already scaled by c**2 (:func:`~landlab_sphflow.sph.rates.pressure_coefficient`).
 
-    Partners: the own support, row by row of cells over the cell-ordered copy, then the
-    reverse list (see :mod:`~landlab_sphflow.sph.neighbours`). Also records each
-    particle's largest pair signal speed (row ``SIGNAL``, rounded up to a whole
-    ``SIGNAL_TICK``) for the CFL step.
+    ``cells`` = ``(cell_start, grid)`` of the step's binning; partners: the own support,
+    row by row of cells over the cell-ordered copy, then the reverse list
+    (``reverse_lists`` = ``(reverse_start, reverse)``, see
+    :mod:`~landlab_sphflow.sph.neighbours`). Also records each particle's largest pair
+    signal speed (row ``SIGNAL``, rounded up to a whole ``SIGNAL_TICK``) for the CFL step.
+    ``shapes`` = ``(law, dt)``: the particles that track their shape
+    (:func:`~landlab_sphflow.sph.deformation.tracks_shape` with ``law``) have their
+    deformation gradient advanced over ``dt`` by their velocity gradient, summed on the
+    way (none at ``dt`` = 0).
     """
+    cell_start, grid = cells
+    reverse_start, reverse = reverse_lists
+    law, dt = shapes
     grid_cols = int(grid[CELL_COLUMNS])
     cx, cy, cvx, cvy, cell = (by_cell[CX], by_cell[CY], by_cell[CVX], by_cell[CVY],
                               by_cell[CELL])
@@ -246,12 +268,18 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
     for i in prange(n):
         if status[i] == REMOVED:
             continue
+        tracked = dt > 0.0 and tracks_shape(fields, i, law)
         ax = 0.0
         ay = 0.0
         bx = 0.0
         by = 0.0
         signal = np.int32(0)
+        sxx = 0.0
+        sxy = 0.0
+        syx = 0.0
+        syy = 0.0
         reach = SUPPORT * fields[ELL, i]
+        reach2 = reach * reach
         row_lo, row_hi, col_lo, col_hi = search_window(fields[X, i], fields[Y, i], reach,
                                                        grid)
         for row in range(row_lo, row_hi + 1):
@@ -262,35 +290,52 @@ def pair_forces(fields, by_cell, status, n, cell_start, grid, reverse_start, rev
                                   FORCE_BLOCK)
             run = (cx[lo:hi], cy[lo:hi], cvx[lo:hi], cvy[lo:hi], ccs[lo:hi], cpf[lo:hi],
                    ch[lo:hi], cvol[lo:hi])
-            if shares_smoothing_length(cell, changes, a, b, fields[ELL, i]):
-                px, py, qx, qy, run_signal = own_forces_run(run, None, fields, i,
-                                                            reach * reach)
+            lengths = (cell[lo:hi], cinvs[lo:hi], cgnorm[lo:hi])
+            shared = shares_smoothing_length(cell, changes, a, b, fields[ELL, i])
+            if shared and tracked:
+                sums = own_forces_run(run, None, fields, i, reach2, True)
+            elif shared:
+                sums = own_forces_run(run, None, fields, i, reach2, None)
+            elif tracked:
+                sums = own_forces_run(run, lengths, fields, i, reach2, True)
             else:
-                px, py, qx, qy, run_signal = own_forces_run(
-                    run, (cell[lo:hi], cinvs[lo:hi], cgnorm[lo:hi]), fields, i, reach * reach)
-            ax += px
-            ay += py
-            bx += qx
-            by += qy
-            signal = max(signal, run_signal)
+                sums = own_forces_run(run, lengths, fields, i, reach2, None)
+            ax += sums[0]
+            ay += sums[1]
+            bx += sums[2]
+            by += sums[3]
+            signal = max(signal, sums[4])
+            sxx += sums[5][0]
+            sxy += sums[5][1]
+            syx += sums[5][2]
+            syy += sums[5][3]
         side_i = particle_side(fields, i)
         for k in range(reverse_start[i], reverse_start[i + 1]):
             j = reverse[k]
             offset = separation(fields[X, i], fields[Y, i], fields[X, j], fields[Y, j])
             dvx = fields[VX, i] - fields[VX, j]
             dvy = fields[VY, i] - fields[VY, j]
-            px, py, qx, qy, pair_signal = pair_acceleration(
+            px, py, qx, qy, pair_signal, g = pair_acceleration(
                 offset, (dvx, dvy), side_i, particle_side(fields, j), fields[VOL, j])
             ax += px
             ay += py
             bx += qx
             by += qy
             signal = max(signal, signal_ticks(pair_signal))
+            if tracked:
+                weight = fields[VOL, j] * g
+                sxx += weight * dvx * offset[0]
+                sxy += weight * dvx * offset[1]
+                syx += weight * dvy * offset[0]
+                syy += weight * dvy * offset[1]
         bx, by = held_on_surface(bx, by, fields[ZX, i], fields[ZY, i])
         fields[PRESSURE_ACCEL, i] = math.sqrt(ax * ax + ay * ay)
         fields[AX, i] += ax + bx
         fields[AY, i] += ay + by
         fields[SIGNAL, i] = signal * SIGNAL_TICK
+        if tracked:
+            inv_h = -dt / fields[H, i]  # dt L = -(dt / h_I) times the sums
+            deform(fields, i, (inv_h * sxx, inv_h * sxy, inv_h * syx, inv_h * syy))
 
 
 @njit(cache=True)
@@ -336,10 +381,10 @@ def find_pairs_and_depth(particles, n, n_total, lists):
 
 @njit(cache=True)
 def evaluate_rates(particles, n, lists, terrain, parameters, stress_dt):
-    """All rates at the current positions (accelerations, depths, signal speeds), then the
-    change over the step ``stress_dt`` just drifted of the shapes of the columns that may
-    split (:func:`~landlab_sphflow.sph.deformation.advance_shapes`) and of the velocities
-    by the in-plane stress.
+    """All rates at the current positions (accelerations, depths, signal speeds), the
+    change of the shapes of the columns that may split over the step ``stress_dt`` just
+    drifted (:func:`pair_forces`), then the in-plane stress's change of the velocities
+    over it.
 
     The arguments are the named structures of :mod:`~landlab_sphflow.layout`.
     ``parameters.stress`` is the rheology's parameters if it has an in-plane stress (Bingham
@@ -369,12 +414,8 @@ def evaluate_rates(particles, n, lists, terrain, parameters, stress_dt):
     sync_ghosts(fields, n, n_total, source, mirror, GHOST_FLOW_ROWS)
     copy_rows_by_cell(fields, particles.order, cell_start[-1], particles.by_cell, FLOW_ROWS,
                       FLOW_ROWS_BY_CELL)
-    pair_forces(fields, particles.by_cell, status, n, cell_start, grid, lists.reverse_start,
-                lists.reverse)
-    if stress_dt > 0.0:
-        velocity_gradient(n, fields, particles.by_cell, status, cells,
-                          (lists.reverse_start, lists.reverse), shape_selection(parameters.law))
-        advance_shapes(fields, status, n, parameters.law, stress_dt)
+    pair_forces(fields, particles.by_cell, status, n, cells,
+                (lists.reverse_start, lists.reverse), (parameters.law, stress_dt))
     stress_update(particles, n, n_total, cells, lists, parameters.stress, physics[RHO],
                   stress_dt)
     return lists
