@@ -22,6 +22,7 @@ import numpy as np
 from landlab_sphflow.particles import N_FIELDS, VOL, H, X, Y
 from landlab_sphflow.sph import kernel_scatter, mapping
 from landlab_sphflow.sph.kernels import kernel_w
+from landlab_sphflow.terrain import Terrain
 
 SPACINGS = (1.2, 1.5, 2.0, 3.0)
 OFFSET = (0.3, 0.7)
@@ -62,13 +63,12 @@ def engine_depth(spacing):
     fields[X], fields[Y] = x, y
     fields[H] = 1.0
     fields[VOL] = spacing**2
-    geometry = np.zeros(16)
-    geometry[mapping.DX] = geometry[mapping.DY] = 1.0
     kind = np.zeros(shape, dtype=np.int8)
     volume = np.zeros(kind.size)
     momentum = np.zeros(kind.size)
-    mapping.map_volume(fields, np.zeros(x.size, dtype=np.int8), x.size, kind, geometry,
-                       volume, momentum)
+    mapping.map_volume(fields, np.zeros(x.size, dtype=np.int8), x.size,
+                       Terrain(np.zeros(shape), kind, 0.0, 0.0, 1.0, 1.0).arrays, volume,
+                       momentum)
     return volume.reshape(shape)
 
 
@@ -90,12 +90,11 @@ def narrow_depths(spacing, stretch):
     area = spacing * spacing * stretch
     fields = np.zeros((N_FIELDS, x.size))
     fields[X], fields[Y], fields[H], fields[VOL] = x, y, 1.0, area
-    geometry = np.zeros(16)
-    geometry[mapping.DX] = geometry[mapping.DY] = 1.0
     kind = np.zeros(shape, dtype=np.int8)
     volume = np.zeros(kind.size)
-    mapping.map_volume(fields, np.zeros(x.size, dtype=np.int8), x.size, kind, geometry,
-                       volume, np.zeros(kind.size))
+    mapping.map_volume(fields, np.zeros(x.size, dtype=np.int8), x.size,
+                       Terrain(np.zeros(shape), kind, 0.0, 0.0, 1.0, 1.0).arrays, volume,
+                       np.zeros(kind.size))
     bilinear = np.zeros(shape)
     col, row = np.floor(x).astype(int), np.floor(y).astype(int)
     tx, ty = x - col, y - row

@@ -8,7 +8,7 @@ import pytest
 from landlab_sphflow.particles import N_FIELDS, REMOVED, VOL, VX, VY, ZX, ZY, H, X, Y
 from landlab_sphflow.sph import kernel_scatter, mapping
 from landlab_sphflow.sph.kernels import kernel_w
-from landlab_sphflow.terrain import WALL
+from landlab_sphflow.terrain import WALL, Terrain
 
 SHAPE = (37, 29)
 DX = DY = 2.0
@@ -95,7 +95,9 @@ def random_case(seed, n=300):
 def mapped(fields, status, kind, geometry):
     volume = np.zeros(kind.size)
     momentum = np.zeros(kind.size)
-    mapping.map_volume(fields, status, fields.shape[1], kind, geometry, volume, momentum)
+    terrain = Terrain(np.zeros(kind.shape), kind, geometry[mapping.X0], geometry[mapping.Y0],
+                      geometry[mapping.DX], geometry[mapping.DY])
+    mapping.map_volume(fields, status, fields.shape[1], terrain.arrays, volume, momentum)
     return volume, momentum
 
 

@@ -61,7 +61,7 @@ def quadratic_node(fields, i, kind, geometry):
 
 
 @njit(cache=True, inline="always")
-def spread_quadratic(fields, i, kind, geometry, rows, volume, momentum):
+def spread_quadratic(fields, i, terrain, rows, volume, momentum):
     """Add particle i's volume (and volume x its speed along the surface) to those of the
     nine nodes around its own that lie in rows ``rows`` = ``(first, last)``.
 
@@ -69,15 +69,20 @@ def spread_quadratic(fields, i, kind, geometry, rows, volume, momentum):
     derivative, so a flow whose particles lie on a lattice that does not fit the nodes'
     maps smooth: the bilinear weights' kink left a ripple of several per cent),
     renormalised over the nodes that are not walls (over all nine, whichever rows are
-    added). Should all nine be walls, the nearest node takes it all.
+    added; the node kinds are read only if a wall lies within one node of the particle's,
+    by ``terrain.wall_distance``). Should all nine be walls, the nearest node takes it
+    all.
     """
+    kind, geometry = terrain.kind, terrain.geometry
     n_cols = kind.shape[1]
     row, col, wy, wx = quadratic_node(fields, i, kind, geometry)
+    clear = terrain.wall_distance[row, col] >= 2  # no wall among the nine nodes
     value = surface_speed(fields[VX, i], fields[VY, i], fields[ZX, i], fields[ZY, i])
     total = 0.0
     for a in range(3):
         for b in range(3):
-            total += wy[a] * wx[b] if kind[row - 1 + a, col - 1 + b] != WALL else 0.0
+            total += (wy[a] * wx[b] if clear or kind[row - 1 + a, col - 1 + b] != WALL
+                      else 0.0)
     if total <= 0.0:
         if rows[0] <= row <= rows[1]:
             own_cell_node(fields, i, kind, geometry, value, volume, momentum)
@@ -86,18 +91,18 @@ def spread_quadratic(fields, i, kind, geometry, rows, volume, momentum):
     for a in range(max(rows[0] - row + 1, 0), min(rows[1] - row + 1, 2) + 1):
         node = (row - 1 + a) * n_cols + col - 1
         for b in range(3):
-            share = scale * wy[a] * wx[b] if kind[row - 1 + a, col - 1 + b] != WALL else 0.0
+            share = (scale * wy[a] * wx[b] if clear or kind[row - 1 + a, col - 1 + b] != WALL
+                     else 0.0)
             volume[node + b] += share
             momentum[node + b] += share * value
 
 
 @njit(cache=True)
-def spread_narrow_band(fields, narrow, kind, geometry, band, band_start, entries, volume,
-                       momentum):
+def spread_narrow_band(fields, narrow, terrain, band, band_start, entries, volume, momentum):
     """Add the particles listed for band ``band`` to its rows, in list order."""
     rows = (band * BAND_ROWS, band * BAND_ROWS + BAND_ROWS - 1)
     for e in range(band_start[band], band_start[band + 1]):
-        spread_quadratic(fields, narrow[entries[e]], kind, geometry, rows, volume, momentum)
+        spread_quadratic(fields, narrow[entries[e]], terrain, rows, volume, momentum)
 
 
 @njit(cache=True)
@@ -113,22 +118,24 @@ def narrow_bands(fields, narrow, kind, geometry):
 
 
 @njit(cache=True, parallel=True)
-def spread_narrow(fields, narrow, kind, geometry, volume, momentum):
+def spread_narrow(fields, narrow, terrain, volume, momentum):
     """Add the particles ``narrow`` (indices, ascending) to the nine nodes around their own
     (:func:`spread_quadratic`), in parallel and with the sums of a serial scatter: the
     rows of nodes are cut into bands of ``kernel_scatter.BAND_ROWS``, each band lists the
     particles that reach it in index order and one thread adds them to its rows."""
+    kind = terrain.kind
     n_bands = (kind.shape[0] + BAND_ROWS - 1) // BAND_ROWS
-    band_start, entries = list_by_band(narrow_bands(fields, narrow, kind, geometry), n_bands)
+    band_start, entries = list_by_band(narrow_bands(fields, narrow, kind, terrain.geometry),
+                                       n_bands)
     for p in prange(n_bands):
-        spread_narrow_band(fields, narrow, kind, geometry, interleaved_band(p, n_bands),
-                           band_start, entries, volume, momentum)
+        spread_narrow_band(fields, narrow, terrain, interleaved_band(p, n_bands), band_start,
+                           entries, volume, momentum)
 
 
 @njit(cache=True)
-def map_volume(fields, status, n, kind, geometry, volume, momentum):
+def map_volume(fields, status, n, terrain, volume, momentum):
     """Add the volume and volume x speed of the particles not removed to node arrays (flat,
-    length n_nodes).
+    length n_nodes) of ``terrain`` (:class:`~landlab_sphflow.layout.TerrainArrays`).
 
     A particle no wider than a cell goes to the nine nodes around its own
     (:func:`spread_narrow`); a wider one, in a thin sheet, to the nodes within its kernel
@@ -137,6 +144,7 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum):
     col_lo, col_hi)`` of nodes that can have been reached (empty, lo > hi, without
     particles).
     """
+    kind, geometry = terrain.kind, terrain.geometry
     n_rows, n_cols = kind.shape
     x_lo = np.inf
     x_hi = -np.inf
@@ -160,7 +168,7 @@ def map_volume(fields, status, n, kind, geometry, volume, momentum):
             wide[n_wide] = i
             n_wide += 1
     if n_narrow > 0:
-        spread_narrow(fields, narrow[:n_narrow], kind, geometry, volume, momentum)
+        spread_narrow(fields, narrow[:n_narrow], terrain, volume, momentum)
     if n_wide > 0:
         spread_wide(fields, wide[:n_wide], kind, geometry, volume, momentum)
     if x_lo > x_hi:
@@ -185,7 +193,7 @@ def observe(fields, status, n, terrain, t, threshold, accumulators):
     window visited.
     """
     kind, geometry = terrain.kind, terrain.geometry
-    row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, kind, geometry,
+    row_lo, row_hi, col_lo, col_hi = map_volume(fields, status, n, terrain,
                                                 accumulators.volume, accumulators.momentum)
     grow_window(accumulators.touched, row_lo, row_hi, col_lo, col_hi)
     record_peaks(kind.shape[1], geometry[DX] * geometry[DY], row_lo, row_hi, col_lo, col_hi,
@@ -248,7 +256,7 @@ def window_depth_and_speed(fields, status, n, terrain, accumulators, resting_onl
         resting = status[:n] == RESTING
         status = np.full(n, REMOVED, dtype=status.dtype)
         status[resting] = RESTING
-    grow_window(reached, *map_volume(fields, status, n, kind, geometry, volume, momentum))
+    grow_window(reached, *map_volume(fields, status, n, terrain, volume, momentum))
     rows = slice(None) if whole else slice(int(reached[ROW_LO]), int(reached[ROW_HI]) + 1)
     cols = slice(None) if whole else slice(int(reached[COL_LO]), int(reached[COL_HI]) + 1)
     v = volume.reshape(kind.shape)[rows, cols]
