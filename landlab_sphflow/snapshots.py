@@ -48,8 +48,10 @@ class SnapshotRecorder:
         live = s.live
         volume = s.row(VOL)[live]
         total = float(volume.sum())
-        centre = ((float(np.dot(volume, s.row(X)[live]) / total),
-                   float(np.dot(volume, s.row(Y)[live]) / total)) if total > 0
+        # sums of products, not np.dot: a long BLAS dot runs on OpenBLAS's threads, which
+        # then spin and take the cores from the engine's next chunk
+        centre = ((float(np.sum(volume * s.row(X)[live])) / total,
+                   float(np.sum(volume * s.row(Y)[live])) / total) if total > 0
                   else (math.nan, math.nan))
         self._frames.append((sim.time, rows, cols, depth.copy(), speed.copy(), centre, total))
 

@@ -304,9 +304,11 @@ def run_audited(sph, release_top, chunk=0.25, max_time=600.0, wall_budget=300.0,
                 top = float(np.max(e["z"] + ds["flow_depth"].values))
                 audit.release_top = max(audit.release_top, top)
         audit.times.append(sph.elapsed_time)
-        audit.potential.append(float(np.dot(volume, e["potential"])))
-        audit.kinetic.append(float(np.dot(volume, e["kinetic"])))
-        audit.depth.append(float(np.dot(volume, e["depth"])))
+        # sums of products, not np.dot: a BLAS dot this long runs on OpenBLAS's threads,
+        # which then spin for about 0.1 s and take the cores from the next chunk's engine
+        audit.potential.append(float(np.sum(volume * e["potential"])))
+        audit.kinetic.append(float(np.sum(volume * e["kinetic"])))
+        audit.depth.append(float(np.sum(volume * e["depth"])))
         audit.outflow.append(booked[0])
         audit.outflow_potential.append(booked[1])
         audit.total.append(audit.potential[-1] + audit.kinetic[-1] + audit.depth[-1]
