@@ -33,6 +33,7 @@ from landlab_sphflow.sph import integrator as eng
 from landlab_sphflow.sph.boundaries import apply_boundaries, make_ghosts
 from landlab_sphflow.sph.deformation import tracks_shape
 from landlab_sphflow.sph.depth import depth_and_partners, relist_outgrown
+from landlab_sphflow.sph.forces import pair_forces
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.mapping import observe
 from landlab_sphflow.sph.neighbours import (
@@ -106,7 +107,7 @@ def stages(sim):
     def forces():
         grid, cell_start = shared["cells"]
         # a step of 1e-9 s: the shapes' sums are made, F hardly moves
-        ev.pair_forces(f, s.by_cell, st, n, (cell_start, grid), (s.reverse_start, s.reverse),
+        pair_forces(f, s.by_cell, st, n, (cell_start, grid), (s.reverse_start, s.reverse),
                        (sim.law, 1e-9))
 
     return [

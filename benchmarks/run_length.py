@@ -20,7 +20,7 @@ from numba import njit
 
 from landlab_sphflow.particles import N_FIELDS
 from landlab_sphflow.sph.depth import own_depth_run
-from landlab_sphflow.sph.evaluation import own_forces_run
+from landlab_sphflow.sph.forces import own_forces_run
 from landlab_sphflow.sph.simd import (
     DEPTH_BLOCK,
     FORCE_BLOCK,

@@ -29,12 +29,8 @@ from landlab_sphflow.particles import (
     X,
     Y,
 )
-from landlab_sphflow.sph.evaluation import (
-    FLOW_ROWS,
-    FLOW_ROWS_BY_CELL,
-    find_pairs_and_depth,
-    pair_forces,
-)
+from landlab_sphflow.sph.evaluation import FLOW_ROWS, FLOW_ROWS_BY_CELL, find_pairs_and_depth
+from landlab_sphflow.sph.forces import pair_forces
 from landlab_sphflow.sph.kernels import SUPPORT
 from landlab_sphflow.sph.neighbours import copy_rows_by_cell
 from landlab_sphflow.sph.rates import ARTIFICIAL_VISCOSITY, QUADRATIC_VISCOSITY

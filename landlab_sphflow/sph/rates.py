@@ -12,7 +12,7 @@ are gathers over neighbours that conserve momentum pairwise. Each pass sums over
 particle's own support, row by row of cells, in branch-free loops over contiguous runs of
 a cell-ordered copy of the fields (SIMD, see :mod:`.simd`), then over its reverse list:
 the partners whose support alone reaches it (see :mod:`.neighbours`). The passes are in
-:mod:`.depth` (the depth, which also lists those partners), :mod:`.evaluation` (the pair
+:mod:`.depth` (the depth, which also lists those partners), :mod:`.forces` (the pair
 forces) and :mod:`.viscous` (the in-plane stress).
 """
 import math
